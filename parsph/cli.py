@@ -1,0 +1,103 @@
+"""The `parsph` command: run a case, show the installation; the same under mpiexec -n N."""
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from .config import CaseError, load_case
+
+log = logging.getLogger("parsph")
+
+
+def _setup_logging(rank, out_dir=None):
+    level = logging.INFO if rank == 0 else logging.WARNING
+    handlers = [logging.StreamHandler(sys.stderr)]
+    if out_dir is not None:
+        handlers.append(logging.FileHandler(Path(out_dir) / f"parsph.rank{rank}.log"))
+    fmt = logging.Formatter(f"%(asctime)s [rank {rank}] %(levelname)s %(message)s", "%H:%M:%S")
+    for handler in handlers:
+        handler.setFormatter(fmt)
+    log.handlers[:] = handlers
+    log.setLevel(level)
+
+
+def run(args):
+    from mpi4py import MPI
+
+    from .outputs import DiagnosticsCSV, Progress, RunRecord
+    from .solver import BlowUp, Simulation
+
+    comm = MPI.COMM_WORLD
+    case = load_case(args.case, args.set)
+    out_dir = Path(args.out or Path("runs") / case.case.name)
+    if comm.Get_rank() == 0:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    comm.Barrier()
+    _setup_logging(comm.Get_rank(), out_dir)
+    if args.threads:
+        import numba
+        numba.set_num_threads(args.threads)
+    plugins = [RunRecord(out_dir), DiagnosticsCSV(out_dir, case.output.diagnostics_interval)]
+    if case.output.progress and not args.quiet:
+        plugins.append(Progress(case.time.end_time))
+    log.info("case %s from %s -> %s", case.case.name, args.case, out_dir)
+    sim = Simulation(case, comm, plugins)
+    log.info("%d water and %d wall particles, h = %.4g m, c0 = %.4g m/s", sim.n_water_initial,
+             sim.particles.n_owned - sim.n_water_initial, sim.h, case.sound_speed)
+    try:
+        sim.run()
+    except BlowUp as err:
+        log.error("%s; outputs so far are kept in %s", err, out_dir)
+        return 3
+    log.info("done: %d steps to t = %.4g s in %.1f s (%.3g particle-steps/s)", sim.step_count, sim.time,
+             sim.wall_seconds, sim.particle_evaluations / max(sim.wall_seconds, 1e-30))
+    return 0
+
+
+def info(args):
+    import platform
+
+    import numba
+    import numpy
+
+    from . import __version__
+    lines = [f"parsph {__version__}", f"python {platform.python_version()}", f"numpy {numpy.__version__}",
+             f"numba {numba.__version__} ({numba.get_num_threads()} threads; set NUMBA_NUM_THREADS or --threads)"]
+    try:
+        import mpi4py
+        from mpi4py import MPI
+        lines.append(f"mpi4py {mpi4py.__version__}; MPI library: {MPI.Get_library_version().splitlines()[0]}")
+    except ImportError as err:
+        lines.append(f"mpi4py missing ({err})")
+    try:
+        import h5py
+        lines.append(f"h5py {h5py.__version__} (HDF5 {h5py.version.hdf5_version}, "
+                     f"{'MPI build: parallel writes' if h5py.get_config().mpi else 'serial build: gather to rank 0'})")
+    except ImportError as err:
+        lines.append(f"h5py missing ({err})")
+    print("\n".join(lines))
+    return 0
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="parsph", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_run = sub.add_parser("run", help="run a case file")
+    p_run.add_argument("case", help="TOML case file")
+    p_run.add_argument("--out", help="output folder (default runs/<case name>)")
+    p_run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                       help="override a case-file value (repeatable)")
+    p_run.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: Numba's)")
+    p_run.add_argument("--quiet", action="store_true", help="no progress bar (batch jobs)")
+    p_run.set_defaults(func=run)
+    sub.add_parser("info", help="versions of parsph and its MPI / HDF5 / Numba stack").set_defaults(func=info)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except CaseError as err:
+        print(f"parsph: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,241 @@
+"""The case file: a TOML schema with units and defaults, parsed into frozen, validated section objects."""
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+REQUIRED = object()
+
+
+class CaseError(ValueError):
+    """A case file that cannot be run; the message names the file, the key and the value."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Key:
+    name: str
+    kind: type | tuple
+    default: object
+    unit: str
+    doc: str
+    positive: bool = False
+    non_negative: bool = False
+    choices: tuple = ()
+
+    def check(self, value):
+        """The problem with `value` for this key, or None."""
+        kinds = self.kind if isinstance(self.kind, tuple) else (self.kind,)
+        if isinstance(value, bool) and bool not in kinds:
+            return f"expected {self._kind_name()}, got a boolean"
+        if float in kinds and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, kinds):
+            return f"expected {self._kind_name()}, got {type(value).__name__}"
+        if self.choices and value not in self.choices:
+            return f"must be one of {', '.join(map(repr, self.choices))}"
+        if isinstance(value, float) and not math.isfinite(value):
+            return "must be finite"
+        if self.positive and isinstance(value, (int, float)) and not value > 0:
+            return "must be > 0"
+        if self.non_negative and isinstance(value, (int, float)) and value < 0:
+            return "must be >= 0"
+        return None
+
+    def _kind_name(self):
+        kinds = self.kind if isinstance(self.kind, tuple) else (self.kind,)
+        return " or ".join({float: "a number", int: "an integer", str: "a string", bool: "true/false"}.get(k, k.__name__)
+                           for k in kinds)
+
+
+def _keys(*keys):
+    return {k.name: k for k in keys}
+
+
+SCHEMA = {
+    "case": _keys(
+        Key("name", str, REQUIRED, "", "short name of the case, used in output file names"),
+        Key("description", str, "", "", "free text kept with the results"),
+    ),
+    "geometry": _keys(
+        Key("type", str, REQUIRED, "", "geometry builder: 'tank' (closed rectangular tank, water block at its left wall)",
+            choices=("tank",)),
+        Key("length", float, REQUIRED, "m", "inner length of the tank (x)", positive=True),
+        Key("wall_height", float, REQUIRED, "m", "height of the side walls (y)", positive=True),
+        Key("water_length", float, REQUIRED, "m", "length of the water block against the left wall", positive=True),
+        Key("water_height", float, REQUIRED, "m", "initial depth of still water H", positive=True),
+    ),
+    "fluid": _keys(
+        Key("rho0", float, 1000.0, "kg/m^3", "reference density of water", positive=True),
+        Key("gamma", float, 7.0, "-", "exponent of the Tait equation of state (9)", positive=True),
+        Key("viscosity", float, 1.0e-3, "Pa s", "dynamic viscosity mu in the strain-rate term (11)", non_negative=True),
+        Key("gravity", float, 9.81, "m/s^2", "gravitational acceleration (acts in -y)", non_negative=True),
+        Key("eos_height", float, 0.0, "m", "H in B = 200 rho0 g H / gamma; 0 means the initial water depth",
+            non_negative=True),
+    ),
+    "sph": _keys(
+        Key("spacing", float, REQUIRED, "m", "initial particle spacing dx (= r0 of the wall force)", positive=True),
+        Key("h_over_dx", float, 1.0, "-", "smoothing length over spacing; the paper's reading is 1.0", positive=True),
+        Key("alpha", float, 0.01, "-", "artificial viscosity alpha of (12)", non_negative=True),
+        Key("beta", float, 0.0, "-", "artificial viscosity beta of (12)", non_negative=True),
+        Key("xsph_eps", float, 0.01, "-", "XSPH coefficient eps of (13)", non_negative=True),
+        Key("ghost_kappa", float, 2.0, "-", "ghosts mirror water within kappa*h of a wall", positive=True),
+        Key("ghost_mirror", str, "wall_line", "", "line ghosts mirror across: the paper's 'wall_line' of virtual "
+            "particles, or 'half_spacing' inside the water (its volume's edge), so ghosts continue the lattice",
+            choices=("wall_line", "half_spacing")),
+        Key("repulsion_strength", float, 0.0, "m^2/s^2", "D of the wall force (15); 0 means 5 g H",
+            non_negative=True),
+        Key("repulsion_n1", int, 12, "-", "exponent n1 of the wall force (15)", positive=True),
+        Key("repulsion_n2", int, 4, "-", "exponent n2 of the wall force (15)", positive=True),
+        Key("initial_pressure", str, "hydrostatic", "", "initial water state: 'hydrostatic' density or 'uniform' rho0",
+            choices=("hydrostatic", "uniform")),
+    ),
+    "time": _keys(
+        Key("end_time", float, REQUIRED, "s", "simulated time to reach", positive=True),
+        Key("dt", (float, str), "adaptive", "s", "fixed time step, or 'adaptive' from the CFL and force bounds"),
+        Key("courant", float, 0.2, "-", "C_cour of the CFL bound (17), dt <= C h / c", positive=True),
+        Key("force_factor", float, 0.25, "-", "adaptive dt also keeps dt <= factor sqrt(h / |a|max)", positive=True),
+    ),
+    "output": _keys(
+        Key("diagnostics_interval", float, 0.001, "s", "simulated time between rows of diagnostics.csv", positive=True),
+        Key("max_speed", float, 0.0, "m/s", "a water speed above this stops the run as blown up; 0 means c0",
+            non_negative=True),
+        Key("front_min_neighbours", int, 4, "-", "the surge front is the largest x of water with this many neighbours",
+            non_negative=True),
+        Key("progress", bool, True, "", "show a progress bar on rank 0"),
+    ),
+}
+
+
+def _section_class(section, keys):
+    fields = [(name, object, dataclasses.field(default=None)) for name in keys]
+    return dataclasses.make_dataclass(section.capitalize(), fields, frozen=True)
+
+
+SECTIONS = {section: _section_class(section, keys) for section, keys in SCHEMA.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """A resolved case: one frozen object per section, every default filled in."""
+
+    source: str
+    case: object
+    geometry: object
+    fluid: object
+    sph: object
+    time: object
+    output: object
+
+    def as_dict(self):
+        return {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA}
+
+    @property
+    def eos_height(self):
+        return self.fluid.eos_height or self.geometry.water_height
+
+    @property
+    def smoothing_length(self):
+        return self.sph.h_over_dx * self.sph.spacing
+
+    @property
+    def mirror_offset(self):
+        return 0.5 * self.sph.spacing if self.sph.ghost_mirror == "half_spacing" else 0.0
+
+    @property
+    def repulsion_strength(self):
+        return self.sph.repulsion_strength or 5.0 * self.fluid.gravity * self.eos_height
+
+    @property
+    def sound_speed(self):
+        return math.sqrt(200.0 * self.fluid.gravity * self.eos_height)
+
+    @property
+    def max_speed(self):
+        return self.output.max_speed or self.sound_speed
+
+    @property
+    def fixed_dt(self):
+        return None if self.time.dt == "adaptive" else float(self.time.dt)
+
+
+def parse_override(text):
+    """'section.key=value' -> (section, key, value), the value read as a TOML literal or else a string."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise CaseError(f"--set {text!r}: expected section.key=value")
+    path, raw = text.split("=", 1)
+    section, key = path.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return section, key, value
+
+
+def load_case(path, overrides=()):
+    """Read and validate a case file; `overrides` are 'section.key=value' strings applied on top."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise CaseError(f"{path}: case file not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError(f"{path}: not valid TOML: {err}") from None
+    for text in overrides:
+        section, key, value = parse_override(text)
+        raw.setdefault(section, {})[key] = value
+    return validate(raw, str(path))
+
+
+def validate(raw, source="<case>"):
+    """Validate a case as nested dicts (as read from TOML) and resolve its defaults."""
+    for section in raw:
+        if section not in SCHEMA:
+            raise CaseError(f"{source}: unknown section [{section}]; known: {', '.join(SCHEMA)}")
+    resolved = {}
+    for section, keys in SCHEMA.items():
+        given = raw.get(section, {})
+        if not isinstance(given, dict):
+            raise CaseError(f"{source}: [{section}] must be a table")
+        for name in given:
+            if name not in keys:
+                raise CaseError(f"{source}: unknown key '{name}' in [{section}]; known: {', '.join(keys)}")
+        values = {}
+        for name, key in keys.items():
+            if name not in given:
+                if key.default is REQUIRED:
+                    raise CaseError(f"{source}: missing required key '{name}' in [{section}] ({key.doc})")
+                values[name] = key.default
+                continue
+            value = given[name]
+            problem = key.check(value)
+            if problem:
+                raise CaseError(f"{source}: [{section}] {name} = {value!r}: {problem}")
+            values[name] = float(value) if key.kind is float else value
+        resolved[section] = SECTIONS[section](**values)
+    case = Case(source=source, **resolved)
+    _check_consistency(case, source)
+    return case
+
+
+def _check_consistency(case, source):
+    g = case.geometry
+    if g.water_length > g.length + 1e-12:
+        raise CaseError(f"{source}: [geometry] water_length = {g.water_length} puts water outside the tank "
+                        f"(length = {g.length})")
+    if g.water_height > g.wall_height + 1e-12:
+        raise CaseError(f"{source}: [geometry] water_height = {g.water_height} puts water above the walls "
+                        f"(wall_height = {g.wall_height})")
+    dx = case.sph.spacing
+    if min(g.water_length, g.water_height) < 2 * dx:
+        raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the water block "
+                        f"({g.water_length} x {g.water_height} m needs at least two particles across)")
+    dt = case.time.dt
+    if isinstance(dt, str) and dt != "adaptive":
+        raise CaseError(f"{source}: [time] dt = {dt!r}: expected a number or 'adaptive'")
+    if not isinstance(dt, str) and dt <= 0:
+        raise CaseError(f"{source}: [time] dt = {dt!r}: must be > 0")
+    cfl = case.time.courant * case.smoothing_length / case.sound_speed
+    if case.fixed_dt is not None and case.fixed_dt > cfl:
+        raise CaseError(f"{source}: [time] dt = {case.fixed_dt:g} s breaks the CFL bound (17): "
+                        f"dt <= C_cour h / c0 = {case.time.courant:g} x {case.smoothing_length:g} / "
+                        f"{case.sound_speed:.4g} = {cfl:.4g} s")

@@ -1,0 +1,84 @@
+"""Scalar SPH formulas of the paper (kernel, EOS, artificial viscosity, wall repulsion), each defined once."""
+import math
+
+import numba
+
+inline = numba.njit(inline="always", fastmath=True, cache=True)
+
+
+@inline
+def kernel_norm(h, dim):
+    """Cubic-spline normalisation a_d: 1/h (1-D), 15/(7 pi h^2) (2-D), 3/(2 pi h^3) (3-D), eq. (4) corrected."""
+    if dim == 1:
+        return 1.0 / h
+    if dim == 2:
+        return 15.0 / (7.0 * math.pi * h * h)
+    return 3.0 / (2.0 * math.pi * h * h * h)
+
+
+@inline
+def kernel_w(r, h, norm):
+    """Cubic spline W(r, h) of Monaghan & Lattanzio, eq. (3); support 2h; `norm` is kernel_norm(h, dim)."""
+    q = r / h
+    if q < 1.0:
+        return norm * (2.0 / 3.0 - q * q + 0.5 * q * q * q)
+    if q < 2.0:
+        s = 2.0 - q
+        return norm * s * s * s / 6.0
+    return 0.0
+
+
+@inline
+def kernel_dwdr(r, h, norm):
+    """Radial derivative dW/dr of the cubic spline (negative inside the support)."""
+    q = r / h
+    if q < 1.0:
+        return norm / h * (-2.0 * q + 1.5 * q * q)
+    if q < 2.0:
+        s = 2.0 - q
+        return -0.5 * norm / h * s * s
+    return 0.0
+
+
+@inline
+def tait_pressure(rho, rho0, b, gamma):
+    """Tait equation of state p = B ((rho/rho0)^gamma - 1), eq. (9)."""
+    return b * ((rho / rho0) ** gamma - 1.0)
+
+
+@inline
+def sound_speed(rho, rho0, b, gamma):
+    """Local sound speed c = sqrt(dp/drho) of the Tait equation."""
+    return math.sqrt(b * gamma / rho0 * (rho / rho0) ** (gamma - 1.0))
+
+
+@inline
+def artificial_viscosity(vdotx, r2, h, c_mean, rho_mean, alpha, beta):
+    """Monaghan's Pi_ij, eq. (12): positive for approaching pairs (vdotx < 0), so it repels them; else 0."""
+    if vdotx >= 0.0:
+        return 0.0
+    phi = h * vdotx / (r2 + 0.01 * h * h)
+    return (-alpha * c_mean * phi + beta * phi * phi) / rho_mean
+
+
+@inline
+def wall_repulsion(r, r0, strength, n1, n2):
+    """Magnitude factor of the virtual-particle force, eqs. (15)-(16): f = factor * x_ij (r <= r0, else 0).
+
+    The force per unit mass is D [(r0/r)^n1 - (r0/r)^n2] x_ij / r^2, directed from the virtual particle
+    to the water particle; the returned factor is D [(r0/r)^n1 - (r0/r)^n2] / r^2.
+    """
+    if r > r0 or r <= 0.0:
+        return 0.0
+    ratio = r0 / r
+    return strength * (ratio ** n1 - ratio ** n2) / (r * r)
+
+
+def tait_coefficient(rho0, gravity, height, gamma):
+    """B = 200 rho0 g H / gamma, eq. (10) corrected, so that c0 = sqrt(200 g H)."""
+    return 200.0 * rho0 * gravity * height / gamma
+
+
+def tait_density(pressure, rho0, b, gamma):
+    """Inverse of the Tait equation: the density that carries `pressure`."""
+    return rho0 * (1.0 + pressure / b) ** (1.0 / gamma)

@@ -1,0 +1,192 @@
+"""Neighbour-loop kernels: pass 1 (continuity, strain rate, XSPH) and pass 2 (momentum, wall forces)."""
+import math
+
+import numba
+import numpy as np
+
+from .formulas import (artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
+                       wall_repulsion)
+from .neighbours import row_range
+from .particles import FLUID, WALL
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, order, ncx, ncy,
+             drho, sxx, sxy, syy, xsph_x, xsph_y, n_neigh):
+    """Velocity gradient sums over water and ghost neighbours, for the water particles among [0, n_targets).
+
+    G^ab = sum_j (m_j/rho_j) (v_j - v_i)^b dW_ij/dx_i^a gives the continuity equation (5),
+    drho_i = -rho_i tr(G), and the strain rate (7), S = G + G^T - (2/3) tr(G) I. The XSPH sum (13)
+    sum_j m_j / rho_ij (v_j - v_i) W_ij is returned without its factor eps.
+    """
+    norm = kernel_norm(h, 2)
+    reach2 = 4.0 * h * h
+    for i in numba.prange(n_targets):
+        if kind[i] != FLUID:
+            continue
+        gxx = 0.0
+        gxy = 0.0
+        gyx = 0.0
+        gyy = 0.0
+        sx = 0.0
+        sy = 0.0
+        count = 0
+        c = cell_of[i]
+        cy = c // ncx
+        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
+            start, end = row_range(c, row, ncx, cell_start)
+            for k in range(start, end):
+                j = order[k]
+                if j == i or kind[j] == WALL:
+                    continue
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                r2 = dx * dx + dy * dy
+                if r2 >= reach2:
+                    continue
+                r = math.sqrt(r2)
+                count += 1
+                dvx = vx[j] - vx[i]
+                dvy = vy[j] - vy[i]
+                if r > 0.0:
+                    f = kernel_dwdr(r, h, norm) / r
+                    vol = m[j] / rho[j]
+                    wx = f * dx
+                    wy = f * dy
+                    gxx += vol * dvx * wx
+                    gxy += vol * dvy * wx
+                    gyx += vol * dvx * wy
+                    gyy += vol * dvy * wy
+                w = kernel_w(r, h, norm) * m[j] / (0.5 * (rho[i] + rho[j]))
+                sx += w * dvx
+                sy += w * dvy
+        div = gxx + gyy
+        drho[i] = -rho[i] * div
+        sxx[i] = 2.0 * gxx - 2.0 / 3.0 * div
+        syy[i] = 2.0 * gyy - 2.0 / 3.0 * div
+        sxy[i] = gxy + gyx
+        xsph_x[i] = sx
+        xsph_y[i] = sy
+        n_neigh[i] = count
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, cell_of, cell_start,
+             order, ncx, ncy, rho0, b_eos, gamma, alpha, beta, mu, r0, strength, n1, n2, gx, gy,
+             body_center, ax, ay, reaction):
+    """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles.
+
+    Pressure, artificial viscosity and viscous stress act between water and water or ghost neighbours;
+    virtual (WALL) neighbours act only through the repulsive force within r0. `reaction[i, b]` collects
+    (Fx, Fy, Mz about body_center[b]) of the force particle i exerts on body b through its ghosts
+    and virtual particles: the negative of their force on i, times m_i, applied on the wall line.
+    """
+    norm = kernel_norm(h, 2)
+    reach2 = 4.0 * h * h
+    r0_2 = r0 * r0
+    n_bodies = reaction.shape[1]
+    for i in numba.prange(n_targets):
+        for b in range(n_bodies):
+            reaction[i, b, 0] = 0.0
+            reaction[i, b, 1] = 0.0
+            reaction[i, b, 2] = 0.0
+        if kind[i] != FLUID:
+            continue
+        pi_term = p[i] / (rho[i] * rho[i])
+        ci = sound_speed(rho[i], rho0, b_eos, gamma)
+        vis_i = mu / (rho[i] * rho[i])
+        accx = 0.0
+        accy = 0.0
+        c = cell_of[i]
+        cy = c // ncx
+        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
+            start, end = row_range(c, row, ncx, cell_start)
+            for k in range(start, end):
+                j = order[k]
+                if j == i:
+                    continue
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                r2 = dx * dx + dy * dy
+                if kind[j] == WALL:
+                    if r2 > r0_2:
+                        continue
+                    fr = wall_repulsion(math.sqrt(r2), r0, strength, n1, n2)
+                    fx = fr * dx
+                    fy = fr * dy
+                    px = x[j]
+                    py = y[j]
+                elif r2 < reach2 and r2 > 0.0:
+                    r = math.sqrt(r2)
+                    f = kernel_dwdr(r, h, norm) / r
+                    wx = f * dx
+                    wy = f * dy
+                    dvx = vx[i] - vx[j]
+                    dvy = vy[i] - vy[j]
+                    cj = sound_speed(rho[j], rho0, b_eos, gamma)
+                    visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (ci + cj),
+                                                0.5 * (rho[i] + rho[j]), alpha, beta)
+                    scalar = pi_term + p[j] / (rho[j] * rho[j]) + visc
+                    vis_j = mu / (rho[j] * rho[j])
+                    txx = vis_i * sxx[i] + vis_j * sxx[j]
+                    txy = vis_i * sxy[i] + vis_j * sxy[j]
+                    tyy = vis_i * syy[i] + vis_j * syy[j]
+                    fx = m[j] * (-scalar * wx + txx * wx + txy * wy)
+                    fy = m[j] * (-scalar * wy + txy * wx + tyy * wy)
+                    if kind[j] == FLUID:
+                        accx += fx
+                        accy += fy
+                        continue
+                    # a ghost: its force on i is reacted by the wall line, midway to the parent's image
+                    px = 0.5 * (x[i] + x[j])
+                    py = 0.5 * (y[i] + y[j])
+                else:
+                    continue
+                accx += fx
+                accy += fy
+                bj = body[j]
+                rfx = -m[i] * fx
+                rfy = -m[i] * fy
+                reaction[i, bj, 0] += rfx
+                reaction[i, bj, 1] += rfy
+                reaction[i, bj, 2] += (px - body_center[bj, 0]) * rfy - (py - body_center[bj, 1]) * rfx
+        ax[i] = accx + gx
+        ay[i] = accy + gy
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def shepard_interpolate(px, py, x, y, m, rho, kind, values, h, cell_of_point, cell_start, order, ncx, ncy):
+    """Shepard-normalised SPH interpolation of `values` (rows = particles) at points, over water only.
+
+    Returns (interpolated values, kernel sum); a point with no water in reach gets NaN.
+    """
+    norm = kernel_norm(h, 2)
+    reach2 = 4.0 * h * h
+    n_points = px.shape[0]
+    n_values = values.shape[1]
+    out = np.empty((n_points, n_values))
+    weight = np.zeros(n_points)
+    for q in numba.prange(n_points):
+        acc = np.zeros(n_values)
+        wsum = 0.0
+        c = cell_of_point[q]
+        cy = c // ncx
+        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
+            start, end = row_range(c, row, ncx, cell_start)
+            for k in range(start, end):
+                j = order[k]
+                if kind[j] != FLUID:
+                    continue
+                dx = px[q] - x[j]
+                dy = py[q] - y[j]
+                r2 = dx * dx + dy * dy
+                if r2 >= reach2:
+                    continue
+                w = kernel_w(math.sqrt(r2), h, norm) * m[j] / rho[j]
+                wsum += w
+                for v in range(n_values):
+                    acc[v] += w * values[j, v]
+        weight[q] = wsum
+        for v in range(n_values):
+            out[q, v] = acc[v] / wsum if wsum > 0.0 else np.nan
+    return out, weight

@@ -1,0 +1,145 @@
+"""Output plugins called by the main loop: diagnostics CSV, run record (run.json), progress bar."""
+import csv
+import json
+import math
+import platform
+import time as wallclock
+from pathlib import Path
+
+from . import __version__
+
+
+class Plugin:
+    """Base: output due every `interval` of simulated time (inf: only at start and end)."""
+
+    interval = math.inf
+
+    def __init__(self):
+        self.next_time = math.inf
+
+    def start(self, sim):
+        self.next_time = sim.time
+        self.after_step(sim)
+
+    def after_step(self, sim):
+        if sim.time >= self.next_time - 1e-9 * max(self.interval, 1e-30):
+            self.write(sim)
+            while self.next_time <= sim.time + 1e-9 * max(self.interval, 1e-30):
+                self.next_time += self.interval
+
+    def write(self, sim):
+        pass
+
+    def finalise(self, sim, status):
+        pass
+
+
+class DiagnosticsCSV(Plugin):
+    """diagnostics.csv: t, dt, mass, energies, max speed, surge front, water and lost particle counts."""
+
+    columns = ["t", "step", "dt", "mass", "kinetic_energy", "potential_energy", "max_speed", "front_x",
+               "n_water", "n_lost"]
+
+    def __init__(self, out_dir, interval):
+        super().__init__()
+        self.interval = interval
+        self.path = Path(out_dir) / "diagnostics.csv"
+        self.file = None
+        self.last_dt = 0.0
+
+    def start(self, sim):
+        if sim.domain.rank == 0:
+            self.file = open(self.path, "w", newline="")
+            self.writer = csv.writer(self.file)
+            self.writer.writerow(self.columns)
+        super().start(sim)
+
+    def after_step(self, sim):
+        self.last_dt = sim.last_dt
+        super().after_step(sim)
+
+    def write(self, sim):
+        d = sim.global_diagnostics()
+        if self.file:
+            self.writer.writerow([f"{sim.time:.9g}", sim.step_count, f"{self.last_dt:.6g}"]
+                                 + [f"{d[c]:.10g}" if isinstance(d[c], float) else d[c] for c in self.columns[3:]])
+            self.file.flush()
+
+    def finalise(self, sim, status):
+        if self.file:
+            self.file.close()
+
+
+class RunRecord(Plugin):
+    """run.json: the resolved case, code version, counts and performance; rewritten at start and end."""
+
+    def __init__(self, out_dir, extra=None):
+        super().__init__()
+        self.path = Path(out_dir) / "run.json"
+        self.extra = extra or {}
+
+    def start(self, sim):
+        self.started = wallclock.perf_counter()
+        self.write_record(sim, "running")
+
+    def after_step(self, sim):
+        pass
+
+    def write_record(self, sim, status):
+        if sim.domain.rank != 0:
+            return
+        import numba
+        P = sim.particles
+        record = {
+            "parsph_version": __version__, "python": platform.python_version(), "numba": numba.__version__,
+            "numba_threads": numba.get_num_threads(), "ranks": sim.domain.size, "status": status,
+            "case_file": sim.case.source, "case": sim.case.as_dict(),
+            "derived": {"smoothing_length": sim.h, "sound_speed_c0": sim.case.sound_speed,
+                        "tait_B": sim.b_eos, "repulsion_strength_D": sim.case.repulsion_strength,
+                        "max_speed_bound": sim.case.max_speed},
+            "time": sim.time, "steps": sim.step_count, "force_evaluations": sim.evaluations,
+            "particles": {"water_initial": sim.n_water_initial, "wall_virtual": int((P.owned("kind") == 1).sum()),
+                          "water_lost": sim.n_lost},
+            "wall_seconds_stepping": sim.wall_seconds,
+            "wall_seconds_total": wallclock.perf_counter() - self.started,
+            "particle_steps_per_second": sim.particle_evaluations / sim.wall_seconds if sim.wall_seconds else None,
+            **self.extra,
+        }
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(record, indent=2))
+        tmp.replace(self.path)
+
+    def finalise(self, sim, status):
+        self.write_record(sim, status)
+
+
+class Progress(Plugin):
+    """A tqdm bar on rank 0: simulated time, step, dt, particles, steps per second."""
+
+    def __init__(self, end_time):
+        super().__init__()
+        self.end_time = end_time
+        self.bar = None
+
+    def start(self, sim):
+        if sim.domain.rank == 0:
+            from tqdm import tqdm
+            self.bar = tqdm(total=self.end_time, unit="s(sim)", bar_format=(
+                "{l_bar}{bar}| {n:.4f}/{total:.3f} s [{elapsed}<{remaining}] {postfix}"))
+        self.last_wall = wallclock.perf_counter()
+        self.last_step = sim.step_count
+
+    def after_step(self, sim):
+        now = wallclock.perf_counter()
+        if self.bar is None or now - self.last_wall < 0.5:
+            return
+        rate = (sim.step_count - self.last_step) / (now - self.last_wall)
+        self.last_wall, self.last_step = now, sim.step_count
+        self.bar.set_postfix_str(f"step {sim.step_count} dt {sim.last_dt:.2e} N {sim.particles.n_total} "
+                                 f"{rate:.0f} steps/s", refresh=False)
+        self.bar.update(sim.time - self.bar.n)
+
+    def finalise(self, sim, status):
+        if self.bar is not None:
+            self.bar.update(sim.time - self.bar.n)
+            self.bar.close()

@@ -1,0 +1,88 @@
+"""One particle set as contiguous arrays, with owned | halo | ghost segments and global ids."""
+import numpy as np
+
+FLUID = 0
+WALL = 1
+GHOST = 2
+
+# Fields every particle carries, and their dtypes. State fields are integrated; the rest are outputs
+# of a force evaluation or bookkeeping that follows the particle through reordering and migration.
+FIELDS = {
+    "x": np.float64, "y": np.float64, "vx": np.float64, "vy": np.float64,
+    "rho": np.float64, "p": np.float64, "m": np.float64,
+    "kind": np.int8, "body": np.int16, "gid": np.int64,
+    "ax": np.float64, "ay": np.float64, "drho": np.float64,
+    "xsph_x": np.float64, "xsph_y": np.float64,
+    "sxx": np.float64, "sxy": np.float64, "syy": np.float64,
+    "n_neigh": np.int32,
+}
+
+
+class ParticleSet:
+    """Structure of arrays; rows [0, n_owned) are owned, then n_halo halo copies, then n_ghost ghosts.
+
+    Owned rows hold both water (kind FLUID) and wall virtual particles (kind WALL); halo rows are
+    copies of other ranks' owned rows; ghost rows are mirror images rebuilt every step.
+    """
+
+    def __init__(self, capacity=0):
+        self.capacity = max(int(capacity), 16)
+        self.arrays = {name: np.zeros(self.capacity, dtype) for name, dtype in FIELDS.items()}
+        self.n_owned = 0
+        self.n_halo = 0
+        self.n_ghost = 0
+
+    def __getattr__(self, name):
+        arrays = self.__dict__.get("arrays")
+        if arrays is not None and name in arrays:
+            return arrays[name]
+        raise AttributeError(name)
+
+    @property
+    def n_total(self):
+        return self.n_owned + self.n_halo + self.n_ghost
+
+    def reserve(self, n):
+        """Grow every array to hold at least n rows, keeping the contents."""
+        if n <= self.capacity:
+            return
+        new_capacity = max(n, int(1.5 * self.capacity))
+        for name, old in self.arrays.items():
+            grown = np.zeros(new_capacity, old.dtype)
+            grown[: self.capacity] = old
+            self.arrays[name] = grown
+        self.capacity = new_capacity
+
+    def add_owned(self, **values):
+        """Append owned particles; missing fields are zero. Halo and ghost rows are discarded."""
+        n_new = len(values["x"])
+        start = self.n_owned
+        self.n_halo = self.n_ghost = 0
+        self.reserve(start + n_new)
+        for name, array in self.arrays.items():
+            array[start : start + n_new] = values.get(name, 0)
+        self.n_owned += n_new
+
+    def owned(self, name):
+        return self.arrays[name][: self.n_owned]
+
+    def fluid_mask(self):
+        return self.owned("kind") == FLUID
+
+    def keep_owned(self, keep):
+        """Keep only the owned rows where `keep` is true (in order); drops halo and ghost rows."""
+        n_keep = int(np.count_nonzero(keep))
+        for array in self.arrays.values():
+            array[:n_keep] = array[: self.n_owned][keep]
+        self.n_owned = n_keep
+        self.n_halo = self.n_ghost = 0
+
+    def permute_owned(self, order):
+        """Reorder the owned rows so that row k becomes the old row order[k]."""
+        for array in self.arrays.values():
+            array[: self.n_owned] = array[: self.n_owned][order]
+
+    def snapshot(self, names=None):
+        """Copies of the owned rows of the named fields (all fields by default)."""
+        names = names or list(self.arrays)
+        return {name: self.owned(name).copy() for name in names}

@@ -1,0 +1,274 @@
+"""The simulation: builds the particle set from a case and advances it; the main loop reads like the physics."""
+import math
+import time as wallclock
+
+import numba
+import numpy as np
+
+from . import geometry
+from .domain import Domain
+from .formulas import sound_speed, tait_coefficient, tait_density, tait_pressure
+from .integrator import drift, kick
+from .interactions import pass_one, pass_two, shepard_interpolate
+from .neighbours import CellGrid, cell_index
+from .particles import FLUID, GHOST, WALL, ParticleSet
+from .walls import Walls, count_ghosts, fill_ghosts, mirror_strain
+
+
+class BlowUp(RuntimeError):
+    """The run produced a non-finite value or a water speed above the case's bound."""
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def equation_of_state(n, kind, rho, p, rho0, b, gamma):
+    for i in numba.prange(n):
+        if kind[i] == FLUID:
+            p[i] = tait_pressure(rho[i], rho0, b, gamma)
+
+
+@numba.njit(cache=True)
+def max_sound_speed(n, kind, rho, rho0, b, gamma):
+    rho_max = rho0
+    for i in range(n):
+        if kind[i] == FLUID and rho[i] > rho_max:
+            rho_max = rho[i]
+    return sound_speed(rho_max, rho0, b, gamma)
+
+
+@numba.njit(cache=True)
+def owned_cells(n, x, y, x_min, y_min, cell, ncx, ncy):
+    keys = np.empty(n, np.int64)
+    for i in range(n):
+        keys[i] = cell_index(x[i], y[i], x_min, y_min, cell, ncx, ncy)
+    return keys
+
+
+class Simulation:
+    """Particles, walls and the step of the paper's WCSPH scheme on this rank's part of the domain."""
+
+    def __init__(self, case, comm, plugins=()):
+        self.case = case
+        self.domain = Domain(comm)
+        self.plugins = list(plugins)
+        geo = geometry.build(case)
+        self.box = geo.box
+        self.walls = Walls(geo.segments, case.sph.spacing)
+        self.h = case.smoothing_length
+        self.rho0 = case.fluid.rho0
+        self.gamma = case.fluid.gamma
+        self.b_eos = tait_coefficient(self.rho0, case.fluid.gravity, case.eos_height, self.gamma)
+        self.grid = CellGrid(*self.box, 2.0 * self.h)
+        self.particles = ParticleSet(len(geo.water_x) * 2)
+        self._add_initial_particles(geo)
+        self.time = 0.0
+        self.step_count = 0
+        self.last_dt = 0.0
+        self.n_lost = 0
+        self.evaluations = 0
+        self.particle_evaluations = 0
+        self.wall_seconds = 0.0
+        self.evaluate()
+
+    # ---- set-up -------------------------------------------------------------------------------------
+    def _add_initial_particles(self, geo):
+        case = self.case
+        dx = case.sph.spacing
+        n_water = len(geo.water_x)
+        if self.domain.rank == 0:
+            if case.sph.initial_pressure == "hydrostatic":
+                pressure = self.rho0 * case.fluid.gravity * (geo.surface_height - geo.water_y)
+            else:
+                pressure = np.zeros(n_water)
+            rho = tait_density(pressure, self.rho0, self.b_eos, self.gamma)
+            self.particles.add_owned(x=geo.water_x, y=geo.water_y, rho=rho, p=pressure,
+                                     m=np.full(n_water, self.rho0 * dx * dx), kind=FLUID,
+                                     gid=np.arange(n_water))
+            points, bodies, velocities = self.walls.virtual_particles()
+            self.particles.add_owned(x=points[:, 0], y=points[:, 1], vx=velocities[:, 0], vy=velocities[:, 1],
+                                     rho=self.rho0, m=self.rho0 * dx * dx, kind=WALL, body=bodies,
+                                     gid=n_water + np.arange(len(points)))
+        self.n_water_initial = n_water
+        self._scratch = {}
+        x_min, x_max, y_min, y_max = self.box
+        water = self.particles.fluid_mask()
+        outside = ((self.particles.owned("x") < x_min) | (self.particles.owned("x") > x_max)
+                   | (self.particles.owned("y") < y_min) | (self.particles.owned("y") > y_max)) & water
+        if np.any(outside):
+            raise ValueError(f"{np.count_nonzero(outside)} water particles start outside the domain box {self.box}")
+
+    def buffer(self, name, n, dtype=np.float64, shape=()):
+        """A scratch array of at least n rows, reused between steps so the step allocates nothing."""
+        array = self._scratch.get(name)
+        if array is None or array.shape[0] < n:
+            array = np.zeros((max(n, 16) * 5 // 4,) + shape, dtype)
+            self._scratch[name] = array
+        return array
+
+    # ---- one force evaluation -----------------------------------------------------------------------
+    def evaluate(self):
+        """Accelerations, density rates and XSPH sums of the owned water at the current (predicted) state."""
+        P = self.particles
+        equation_of_state(P.n_owned, P.kind, P.rho, P.p, self.rho0, self.b_eos, self.gamma)
+        self.domain.exchange_halo(P)
+        self.make_ghosts()
+        n = P.n_total
+        self.grid.build(P.x, P.y, n)
+        g = self.grid
+        pass_one(P.n_owned + P.n_halo, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, g.cell_of,
+                 g.cell_start, g.order, g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
+                 P.n_neigh)
+        mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection,
+                      P.n_owned + P.n_halo, n)
+        s = self.case.sph
+        reaction = self.buffer("reaction", n, shape=(len(self.walls.bodies), 3))
+        pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, P.sxx, P.sxy, P.syy,
+                 self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, self.rho0, self.b_eos, self.gamma,
+                 s.alpha, s.beta, self.case.fluid.viscosity, s.spacing, self.case.repulsion_strength,
+                 s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
+                 self.walls.body_centres, P.ax, P.ay, reaction)
+        self.reaction = reaction
+        self.evaluations += 1
+        self.particle_evaluations += n
+
+    def make_ghosts(self):
+        """Mirror every water particle (owned and halo) within kappa h of a wall line across that line."""
+        P = self.particles
+        n_src = P.n_owned + P.n_halo
+        start, tangent, normal, length, velocity, body, corners = self.walls.kernel_arrays(self.case.mirror_offset)
+        reach = self.case.sph.ghost_kappa * self.h
+        counts = count_ghosts(P.x, P.y, P.kind, n_src, FLUID, start, tangent, normal, length, corners, reach)
+        offsets = np.zeros(n_src, np.int64)
+        np.cumsum(counts[:-1], out=offsets[1:])
+        n_ghost = int(counts.sum())
+        P.reserve(n_src + n_ghost)
+        self.ghost_parent = self.buffer("ghost_parent", n_src + n_ghost, np.int64)
+        self.ghost_reflection = self.buffer("ghost_reflection", n_src + n_ghost, shape=(4,))
+        fill_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, offsets, n_src, FLUID, GHOST,
+                    start, tangent, normal, length, velocity, body, corners, reach, self.ghost_parent,
+                    self.ghost_reflection)
+        P.n_ghost = n_ghost
+
+    # ---- the time step ------------------------------------------------------------------------------
+    def update_domain(self):
+        """Drop water that left the domain box, hand particles to their owners, keep them sorted by cell."""
+        P = self.particles
+        x_min, x_max, y_min, y_max = self.box
+        x, y = P.owned("x"), P.owned("y")
+        outside = ((x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)) & P.fluid_mask()
+        if np.any(outside):
+            self.n_lost += int(np.count_nonzero(outside))
+            P.keep_owned(~outside)
+        self.domain.migrate(P)
+        g = self.grid
+        keys = owned_cells(P.n_owned, P.x, P.y, g.x_min, g.y_min, g.cell, g.ncx, g.ncy)
+        P.permute_owned(np.argsort(keys, kind="stable"))
+        P.n_halo = P.n_ghost = 0
+
+    def step(self, dt):
+        """Advance by dt with kick-drift-kick (see parsph.integrator)."""
+        self.update_domain()
+        P = self.particles
+        n = P.n_owned
+        vx_half = self.buffer("vx_half", n)
+        vy_half = self.buffer("vy_half", n)
+        rho_half = self.buffer("rho_half", n)
+        kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
+        drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, self.case.sph.xsph_eps, dt)
+        kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
+        self.time += dt
+        self.walls.move_to(self.time)
+        self.evaluate()
+        kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
+        self.step_count += 1
+        self.check_health()
+
+    def next_dt(self):
+        """The case's fixed dt, or the CFL bound (17) and the force bound, reduced over ranks."""
+        case = self.case
+        if case.fixed_dt is not None:
+            return case.fixed_dt
+        P = self.particles
+        n = P.n_owned
+        c_max = max_sound_speed(n, P.kind, P.rho, self.rho0, self.b_eos, self.gamma)
+        water = P.fluid_mask()
+        a2 = np.max(P.owned("ax")[water] ** 2 + P.owned("ay")[water] ** 2, initial=0.0)
+        dt = case.time.courant * self.h / c_max
+        if a2 > 0.0:
+            dt = min(dt, case.time.force_factor * math.sqrt(self.h / math.sqrt(a2)))
+        return self.domain.min(dt)
+
+    def check_health(self):
+        P = self.particles
+        water = P.fluid_mask()
+        speed2 = np.max(P.owned("vx")[water] ** 2 + P.owned("vy")[water] ** 2, initial=0.0)
+        rho_min = np.min(P.owned("rho")[water], initial=self.rho0)
+        bad = not (speed2 <= self.case.max_speed ** 2) or not (rho_min > 0.0)
+        if self.domain.max(float(bad)) > 0.0:
+            detail = ""
+            if bad:
+                speed = np.hypot(P.owned("vx")[water], P.owned("vy")[water])
+                worst = int(np.argmax(np.where(np.isfinite(speed), speed, np.inf)))
+                detail = (f" (rank {self.domain.rank}: particle gid {int(P.owned('gid')[water][worst])} at "
+                          f"x = {P.owned('x')[water][worst]:.4g}, y = {P.owned('y')[water][worst]:.4g} m has speed "
+                          f"{speed[worst]:.4g} m/s, minimum density {rho_min:.4g} kg/m^3)")
+            raise BlowUp(f"the run blew up at step {self.step_count}, t = {self.time:.6g} s: a water speed above "
+                         f"the bound {self.case.max_speed:.4g} m/s ([output] max_speed) or a non-finite value"
+                         f"{detail}")
+
+    def run(self):
+        """Step to the case's end time, calling each plugin when its output is due."""
+        end = self.case.time.end_time
+        for plugin in self.plugins:
+            plugin.start(self)
+        status = "completed"
+        try:
+            while self.time < end * (1.0 - 1e-12):
+                dt = min(self.next_dt(), end - self.time)
+                due = min((p.next_time for p in self.plugins), default=math.inf)
+                if self.time + dt > due - 1e-12 * end:
+                    dt = max(due - self.time, 1e-12 * end)
+                started = wallclock.perf_counter()
+                self.last_dt = dt
+                self.step(dt)
+                self.wall_seconds += wallclock.perf_counter() - started
+                for plugin in self.plugins:
+                    plugin.after_step(self)
+        except BaseException as err:
+            status = "blown up" if isinstance(err, BlowUp) else f"stopped: {type(err).__name__}"
+            raise
+        finally:
+            for plugin in self.plugins:
+                plugin.finalise(self, status)
+
+    # ---- measurements -------------------------------------------------------------------------------
+    def global_diagnostics(self):
+        """Whole-domain sums and extremes for diagnostics.csv."""
+        P = self.particles
+        water = P.fluid_mask()
+        m = P.owned("m")[water]
+        vx, vy, y = P.owned("vx")[water], P.owned("vy")[water], P.owned("y")[water]
+        v2 = vx * vx + vy * vy
+        sums = self.domain.sum([m.sum(), 0.5 * np.sum(m * v2), np.sum(m * self.case.fluid.gravity * y),
+                                np.count_nonzero(water), self.n_lost])
+        wetted = P.owned("n_neigh")[water] >= self.case.output.front_min_neighbours
+        front = np.max(P.owned("x")[water][wetted], initial=-math.inf)
+        return {"mass": sums[0], "kinetic_energy": sums[1], "potential_energy": sums[2],
+                "max_speed": math.sqrt(self.domain.max(np.max(v2, initial=0.0))),
+                "front_x": self.domain.max(front), "n_water": int(sums[3]), "n_lost": int(sums[4])}
+
+    def body_forces(self):
+        """(Fx, Fy, Mz) per body in N/m of span, the reaction of the water on each wall body."""
+        total = self.reaction[: self.particles.n_owned].sum(axis=0)
+        return self.domain.sum(total.ravel()).reshape(total.shape)
+
+    def interpolate(self, px, py, names):
+        """Shepard-normalised SPH interpolation of owned fields at points; NaN where no water is in reach."""
+        P = self.particles
+        g = self.grid
+        px = np.ascontiguousarray(px, float)
+        py = np.ascontiguousarray(py, float)
+        cells = owned_cells(len(px), px, py, g.x_min, g.y_min, g.cell, g.ncx, g.ncy)
+        values = np.stack([getattr(P, name)[: P.n_total] for name in names], axis=1)
+        out, _ = shepard_interpolate(px, py, P.x, P.y, P.m, P.rho, P.kind, values, self.h, cells,
+                                     g.cell_start, g.order, g.ncx, g.ncy)
+        return out

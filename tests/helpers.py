@@ -1,0 +1,28 @@
+"""Small cases built in memory for the tests."""
+import copy
+
+from parsph.config import validate
+
+MARTIN_MOYCE_A = 0.05715  # m, column width a of Martin & Moyce (1952), n^2 = 2
+
+
+def tank_case(**sections):
+    """A closed tank case; keyword arguments are section tables merged over the defaults."""
+    raw = {
+        "case": {"name": "test"},
+        "geometry": {"type": "tank", "length": 0.2, "wall_height": 0.15, "water_length": 0.2, "water_height": 0.1},
+        "sph": {"spacing": 0.005},
+        "time": {"end_time": 0.1},
+        "output": {"progress": False},
+    }
+    raw = copy.deepcopy(raw)
+    for section, values in sections.items():
+        raw.setdefault(section, {}).update(values)
+    return validate(raw)
+
+
+def martin_moyce_case(columns, **sph):
+    """The Martin & Moyce column (a wide, 2a high) in a long tank, `columns` particles across a."""
+    a = MARTIN_MOYCE_A
+    return tank_case(geometry={"length": 8 * a, "wall_height": 3 * a, "water_length": a, "water_height": 2 * a},
+                     sph={"spacing": a / columns, **sph}, time={"end_time": 3.4 / (2 * 9.81 / a) ** 0.5})

@@ -1,0 +1,105 @@
+"""The case file: every bad input stops before any step with a message naming the key, value and file."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from parsph.config import SCHEMA, CaseError, load_case
+
+GOOD = """
+[case]
+name = "tank"
+[geometry]
+type = "tank"
+length = 0.2
+wall_height = 0.15
+water_length = 0.1
+water_height = 0.1
+[sph]
+spacing = 0.01
+[time]
+end_time = 0.01
+[output]
+progress = false
+"""
+
+
+def write(tmp_path, text):
+    path = tmp_path / "case.toml"
+    path.write_text(text)
+    return path
+
+
+def test_defaults_are_resolved(tmp_path):
+    case = load_case(write(tmp_path, GOOD))
+    assert case.sph.alpha == 0.01 and case.sph.beta == 0.0 and case.sph.ghost_kappa == 2.0
+    assert case.fluid.gamma == 7.0 and case.time.courant == 0.2 and case.sph.h_over_dx == 1.0
+    assert case.repulsion_strength == pytest.approx(5 * 9.81 * 0.1)
+    resolved = case.as_dict()
+    assert set(resolved) == set(SCHEMA) and all(set(resolved[s]) == set(SCHEMA[s]) for s in SCHEMA)
+
+
+@pytest.mark.parametrize("edit, words", [
+    (("spacing = 0.01", "spacnig = 0.01"), ["spacnig", "[sph]", "case.toml"]),
+    (("[time]", "[tiem]"), ["[tiem]", "case.toml"]),
+    (("spacing = 0.01", "spacing = -0.01"), ["spacing", "-0.01", "> 0"]),
+    (("spacing = 0.01", 'spacing = "fine"'), ["spacing", "'fine'", "number"]),
+    (("water_length = 0.1", "water_length = 0.3"), ["water_length", "0.3", "outside the tank"]),
+    (("water_height = 0.1", "water_height = 0.2"), ["water_height", "above the walls"]),
+    (("[time]", "[sph.x]\n[time]"), ["[sph]", "'x'"]),
+    (("end_time = 0.01", ""), ["end_time", "missing"]),
+    (("[output]", "[output]\nmax_speed = true"), ["max_speed", "boolean"]),
+    (("type = \"tank\"", "type = \"pool\""), ["type", "'pool'", "one of"]),
+])
+def test_bad_input_names_the_key_the_value_and_the_file(tmp_path, edit, words):
+    path = write(tmp_path, GOOD.replace(*edit))
+    with pytest.raises(CaseError) as err:
+        load_case(path)
+    for word in words:
+        assert word in str(err.value)
+
+
+def test_negative_xsph_eps_is_refused(tmp_path):
+    with pytest.raises(CaseError, match=r"xsph_eps = -0.001: must be >= 0"):
+        load_case(write(tmp_path, GOOD.replace("spacing = 0.01", "spacing = 0.01\nxsph_eps = -0.001")))
+
+
+def test_fixed_dt_above_the_cfl_bound_is_refused_with_both_numbers(tmp_path):
+    # h = 0.01, c0 = sqrt(200 g 0.1) = 14.007 m/s: the bound is 0.2 h / c0 = 1.428e-4 s
+    with pytest.raises(CaseError) as err:
+        load_case(write(tmp_path, GOOD.replace("end_time = 0.01", "end_time = 0.01\ndt = 2e-4")))
+    assert "dt = 0.0002" in str(err.value) and "0.0001428" in str(err.value)
+    assert load_case(write(tmp_path, GOOD.replace("end_time = 0.01", "end_time = 0.01\ndt = 1e-4"))).fixed_dt == 1e-4
+
+
+def test_overrides_apply_and_are_validated(tmp_path):
+    path = write(tmp_path, GOOD)
+    assert load_case(path, ["sph.xsph_eps=0.005"]).sph.xsph_eps == 0.005
+    with pytest.raises(CaseError, match="unknown key 'eps'"):
+        load_case(path, ["sph.eps=0.005"])
+
+
+def test_cli_typo_prints_key_and_file_and_writes_nothing(tmp_path):
+    path = write(tmp_path, GOOD.replace("spacing = 0.01", "spacing = 0.01\nalpah = 0.1"))
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(path), "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "alpah" in done.stderr and str(path) in done.stderr
+    assert not out.exists()
+
+
+def test_cli_run_writes_run_json_with_every_default(tmp_path):
+    path = write(tmp_path, GOOD)
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(path), "--out", str(out), "--quiet"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "completed" and record["steps"] > 10
+    assert record["case"]["sph"]["alpha"] == 0.01 and record["case"]["sph"]["ghost_kappa"] == 2.0
+    assert record["case"]["sph"]["repulsion_n1"] == 12 and record["case"]["time"]["dt"] == "adaptive"
+    assert record["particle_steps_per_second"] > 0
+    rows = (out / "diagnostics.csv").read_text().splitlines()
+    assert rows[0].startswith("t,step,dt,mass") and len(rows) >= 11
