@@ -1,7 +1,9 @@
 """The `parsph` command: run a case, show the installation; the same under mpiexec -n N."""
 import argparse
 import logging
+import os
 import sys
+import traceback
 from pathlib import Path
 
 from .config import CaseError, load_case
@@ -21,6 +23,38 @@ def _setup_logging(rank, out_dir=None):
     log.setLevel(level)
 
 
+def configure_threads(comm, requested=0):
+    """Numba threads per rank: `requested`, else NUMBA_NUM_THREADS, else the node's cores over its ranks.
+
+    Two ranks of two threads each on two cores ran about 20 % slower than one thread each (DESIGN.md).
+    """
+    import numba
+    from mpi4py import MPI
+    if requested:
+        threads = requested
+    elif "NUMBA_NUM_THREADS" in os.environ:
+        threads = int(os.environ["NUMBA_NUM_THREADS"])
+    else:
+        ranks_here = comm.Split_type(MPI.COMM_TYPE_SHARED).Get_size()
+        threads = max(1, (os.cpu_count() or 1) // ranks_here)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    return numba.get_num_threads()
+
+
+def abort_on_exception(comm):
+    """An uncaught exception on any rank prints that rank's traceback and aborts the whole job (no hang)."""
+    if comm.Get_size() == 1:
+        return
+
+    def hook(kind, value, tb):
+        sys.stderr.write(f"parsph: rank {comm.Get_rank()} failed; aborting all {comm.Get_size()} ranks\n")
+        traceback.print_exception(kind, value, tb)
+        sys.stderr.flush()
+        comm.Abort(1)
+
+    sys.excepthook = hook
+
+
 def run(args):
     from mpi4py import MPI
 
@@ -28,19 +62,19 @@ def run(args):
     from .solver import BlowUp, Simulation
 
     comm = MPI.COMM_WORLD
+    abort_on_exception(comm)
     case = load_case(args.case, args.set)
     out_dir = Path(args.out or Path("runs") / case.case.name)
     if comm.Get_rank() == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
     comm.Barrier()
     _setup_logging(comm.Get_rank(), out_dir)
-    if args.threads:
-        import numba
-        numba.set_num_threads(args.threads)
+    threads = configure_threads(comm, args.threads)
     plugins = [RunRecord(out_dir), DiagnosticsCSV(out_dir, case.output.diagnostics_interval)]
     if case.output.progress and not args.quiet:
         plugins.append(Progress(case.time.end_time))
-    log.info("case %s from %s -> %s", case.case.name, args.case, out_dir)
+    log.info("case %s from %s -> %s on %d rank(s) x %d Numba thread(s)", case.case.name, args.case, out_dir,
+             comm.Get_size(), threads)
     sim = Simulation(case, comm, plugins)
     log.info("%d water and %d wall particles, h = %.4g m, c0 = %.4g m/s", sim.n_water_initial,
              sim.particles.n_owned - sim.n_water_initial, sim.h, case.sound_speed)
@@ -62,7 +96,8 @@ def info(args):
 
     from . import __version__
     lines = [f"parsph {__version__}", f"python {platform.python_version()}", f"numpy {numpy.__version__}",
-             f"numba {numba.__version__} ({numba.get_num_threads()} threads; set NUMBA_NUM_THREADS or --threads)"]
+             f"numba {numba.__version__} ({numba.get_num_threads()} threads here; a run uses cores / ranks per rank "
+             f"unless NUMBA_NUM_THREADS or --threads says otherwise)"]
     try:
         import mpi4py
         from mpi4py import MPI
@@ -87,7 +122,7 @@ def main(argv=None):
     p_run.add_argument("--out", help="output folder (default runs/<case name>)")
     p_run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a case-file value (repeatable)")
-    p_run.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: Numba's)")
+    p_run.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: NUMBA_NUM_THREADS, else cores / ranks)")
     p_run.add_argument("--quiet", action="store_true", help="no progress bar (batch jobs)")
     p_run.set_defaults(func=run)
     sub.add_parser("info", help="versions of parsph and its MPI / HDF5 / Numba stack").set_defaults(func=info)

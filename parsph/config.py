@@ -31,6 +31,11 @@ class Key:
             value = float(value)
         if not isinstance(value, kinds):
             return f"expected {self._kind_name()}, got {type(value).__name__}"
+        if isinstance(value, list):
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                return "expected a list of numbers"
+            if any(b <= a for a, b in zip(value, value[1:])):
+                return "must be increasing"
         if self.choices and value not in self.choices:
             return f"must be one of {', '.join(map(repr, self.choices))}"
         if isinstance(value, float) and not math.isfinite(value):
@@ -43,7 +48,7 @@ class Key:
 
     def _kind_name(self):
         kinds = self.kind if isinstance(self.kind, tuple) else (self.kind,)
-        return " or ".join({float: "a number", int: "an integer", str: "a string", bool: "true/false"}.get(k, k.__name__)
+        return " or ".join({float: "a number", int: "an integer", str: "a string", bool: "true/false", list: "a list"}.get(k, k.__name__)
                            for k in kinds)
 
 
@@ -95,6 +100,13 @@ SCHEMA = {
         Key("courant", float, 0.2, "-", "C_cour of the CFL bound (17), dt <= C h / c", positive=True),
         Key("force_factor", float, 0.25, "-", "adaptive dt also keeps dt <= factor sqrt(h / |a|max)", positive=True),
     ),
+    "parallel": _keys(
+        Key("rebalance_interval", int, 100, "steps", "re-cut the slabs for equal work every this many steps; 0: never",
+            non_negative=True),
+        Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 increasing values) instead of balanced ones"),
+        Key("check_interval", int, 0, "steps", "debug: check the global particle count and id checksum every "
+            "this many steps; 0: never", non_negative=True),
+    ),
     "output": _keys(
         Key("diagnostics_interval", float, 0.001, "s", "simulated time between rows of diagnostics.csv", positive=True),
         Key("max_speed", float, 0.0, "m/s", "a water speed above this stops the run as blown up; 0 means c0",
@@ -124,6 +136,7 @@ class Case:
     fluid: object
     sph: object
     time: object
+    parallel: object
     output: object
 
     def as_dict(self):

@@ -1,30 +1,138 @@
-"""Domain decomposition and reductions: the only solver module that talks to the communicator."""
+"""Slab decomposition along x: migration, halo exchange, rebalancing and reductions over mpi4py.
+
+The only solver module that talks to the communicator, which is passed in. Every rank owns the
+particles with cuts[rank] <= x < cuts[rank + 1]; on one rank every exchange is empty and every
+reduction returns its input, through the same calls.
+"""
 import numpy as np
 from mpi4py import MPI
 
+from .particles import FIELDS, FLUID
+
+# what a neighbour's kernels read of a halo particle before pass 1, and after it
+HALO_FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
+STRAIN_FIELDS = ("sxx", "sxy", "syy")
+WALL_WORK = 0.25  # a wall particle is a neighbour but never a target: about a quarter of a water particle's work
+HISTOGRAM_BINS = 16384
+
+
+class DecompositionError(RuntimeError):
+    """Particles were lost or duplicated between ranks."""
+
 
 class Domain:
-    """The ranks' share of the flume and the collective operations the solver needs.
+    """This rank's slab of the flume and the collective operations the solver needs."""
 
-    The communicator is passed in (an mpi4py communicator). On one rank every exchange is empty and
-    every reduction returns its input, through the same calls.
-    """
-
-    def __init__(self, comm):
+    def __init__(self, comm, x_min, x_max, reach, fixed_cuts=()):
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
-        if self.size > 1:
-            raise NotImplementedError(
-                f"parsph runs on one rank for now; got {self.size} ranks (the slab decomposition is issue 3)")
+        self.x_min = float(x_min)
+        self.x_max = float(x_max)
+        self.reach = float(reach)
+        self.fixed_cuts = tuple(fixed_cuts)
+        if self.fixed_cuts and len(self.fixed_cuts) != self.size - 1:
+            raise ValueError(f"[parallel] cuts has {len(self.fixed_cuts)} values; {self.size} ranks need "
+                             f"{self.size - 1}")
+        self.cuts = np.concatenate([[-np.inf], np.linspace(x_min, x_max, self.size + 1)[1:-1], [np.inf]])
+        if self.fixed_cuts:
+            self.cuts[1:-1] = self.fixed_cuts
+        self._halo_send = np.zeros(0, np.int64)
+        self._halo_counts = np.zeros(self.size, np.int64)
+        self._halo_recv_counts = np.zeros(self.size, np.int64)
+
+    # ---- ownership ----------------------------------------------------------------------------------
+    def owner(self, x):
+        return np.searchsorted(self.cuts[1:-1], x, side="right")
+
+    def work(self, kind):
+        return np.where(kind == FLUID, 1.0, WALL_WORK)
+
+    def balance_cuts(self, x, kind):
+        """Cuts at the quantiles of work, from one all-reduced histogram of x (the same on every rank)."""
+        if self.size == 1 or self.fixed_cuts:
+            return
+        edges = np.linspace(self.x_min, self.x_max, HISTOGRAM_BINS + 1)
+        local, _ = np.histogram(np.clip(x, self.x_min, self.x_max), bins=edges, weights=self.work(kind))
+        cumulative = np.cumsum(self.sum(local))
+        targets = cumulative[-1] * np.arange(1, self.size) / self.size
+        self.cuts[1:-1] = edges[1:][np.searchsorted(cumulative, targets)]
+
+    def load_ratio(self, kind):
+        """Busiest rank's work over the mean work."""
+        loads = np.zeros(self.size)
+        loads[self.rank] = self.work(kind).sum()
+        loads = self.sum(loads)
+        return float(loads.max() / loads.mean()) if loads.mean() > 0 else 1.0
+
+    # ---- particle exchanges -------------------------------------------------------------------------
+    def _exchange(self, buffer, send_counts):
+        """Alltoallv of the rows of a float64 (n, k) buffer grouped by destination rank."""
+        recv_counts = np.zeros(self.size, np.int64)
+        self.comm.Alltoall(send_counts, recv_counts)
+        k = buffer.shape[1]
+        received = np.empty((int(recv_counts.sum()), k))
+        send_displ = np.concatenate([[0], np.cumsum(send_counts)[:-1]]) * k
+        recv_displ = np.concatenate([[0], np.cumsum(recv_counts)[:-1]]) * k
+        self.comm.Alltoallv([np.ascontiguousarray(buffer), send_counts * k, send_displ, MPI.DOUBLE],
+                            [received, recv_counts * k, recv_displ, MPI.DOUBLE])
+        return received, recv_counts
 
     def migrate(self, particles):
-        """Hand owned particles that left this rank's slab to their new owner (none on one rank)."""
+        """Hand every owned particle outside this rank's slab to its owner, all fields, ids kept."""
+        if self.size == 1:
+            return
+        P = particles
+        owner = self.owner(P.owned("x"))
+        leaving = np.flatnonzero(owner != self.rank)
+        leaving = leaving[np.argsort(owner[leaving], kind="stable")]
+        send_counts = np.bincount(owner[leaving], minlength=self.size).astype(np.int64)
+        names = list(FIELDS)
+        buffer = np.stack([P.owned(name)[leaving].astype(np.float64) for name in names], axis=1).reshape(-1, len(names))
+        received, _ = self._exchange(buffer, send_counts)
+        keep = np.ones(P.n_owned, bool)
+        keep[leaving] = False
+        P.keep_owned(keep)
+        P.add_owned(**{name: received[:, c].astype(FIELDS[name]) for c, name in enumerate(names)})
 
     def exchange_halo(self, particles):
-        """Append copies of neighbouring ranks' particles within the interaction reach (none on one rank)."""
-        particles.n_halo = 0
+        """Append copies of other ranks' owned particles within `reach` of this rank's slab as halo rows."""
+        P = particles
+        P.n_halo = P.n_ghost = 0
+        if self.size == 1:
+            return
+        x = P.owned("x")
+        sends, counts = [], np.zeros(self.size, np.int64)
+        for other in range(self.size):
+            if other == self.rank or self.cuts[other] >= self.cuts[other + 1]:
+                continue
+            near = np.flatnonzero((x >= self.cuts[other] - self.reach) & (x < self.cuts[other + 1] + self.reach))
+            sends.append(near)
+            counts[other] = len(near)
+        self._halo_send = np.concatenate(sends) if sends else np.zeros(0, np.int64)
+        self._halo_counts = counts
+        received = self._send_rows(P, HALO_FIELDS)
+        n = received.shape[0]
+        P.reserve(P.n_owned + n)
+        for c, name in enumerate(HALO_FIELDS):
+            P.arrays[name][P.n_owned : P.n_owned + n] = received[:, c]
+        P.n_halo = n
 
+    def update_halo(self, particles, names=STRAIN_FIELDS):
+        """Refresh the named fields of the halo rows from their owners (same rows as the last exchange)."""
+        if self.size == 1:
+            return
+        P = particles
+        received = self._send_rows(P, names)
+        for c, name in enumerate(names):
+            P.arrays[name][P.n_owned : P.n_owned + P.n_halo] = received[:, c]
+
+    def _send_rows(self, P, names):
+        buffer = np.stack([P.arrays[name][self._halo_send].astype(np.float64) for name in names], axis=1)
+        received, _ = self._exchange(buffer.reshape(-1, len(names)), self._halo_counts)
+        return received
+
+    # ---- reductions ---------------------------------------------------------------------------------
     def min(self, value):
         return self.comm.allreduce(float(value), op=MPI.MIN)
 
@@ -37,3 +145,12 @@ class Domain:
         out = np.empty_like(values)
         self.comm.Allreduce(values, out, op=MPI.SUM)
         return out
+
+    def check_particles(self, gid, expected_count, expected_checksum, step):
+        """Stop with the rank and step if the global particle count or id checksum changed."""
+        local = np.array([len(gid), float(np.sum(gid, dtype=np.float64))])
+        total = self.sum(local)
+        if int(total[0]) != expected_count or total[1] != expected_checksum:
+            raise DecompositionError(
+                f"step {step}: ranks hold {int(total[0])} particles with id checksum {total[1]:.0f}, expected "
+                f"{expected_count} and {expected_checksum:.0f} (rank {self.rank} holds {len(gid)})")

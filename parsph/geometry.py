@@ -31,11 +31,6 @@ def water_block(x0, x1, y0, y1, dx):
     return gx.ravel(), gy.ravel()
 
 
-def build(case):
-    builders = {"tank": tank}
-    return builders[case.geometry.type](case)
-
-
 def tank(case):
     """A closed rectangular tank, bed at y = 0 from x = 0 to length, water against the left wall."""
     g = case.geometry
@@ -52,3 +47,10 @@ def tank(case):
     margin = 2.0 * case.smoothing_length * (1.0 + case.sph.ghost_kappa)
     box = (-margin, length + margin, -margin, top + margin)
     return Geometry(segments, x, y, box, float(y.max()) + 0.5 * dx)
+
+
+BUILDERS = {"tank": tank}
+
+
+def build(case):
+    return BUILDERS[case.geometry.type](case)

@@ -48,17 +48,17 @@ class Simulation:
 
     def __init__(self, case, comm, plugins=()):
         self.case = case
-        self.domain = Domain(comm)
         self.plugins = list(plugins)
         geo = geometry.build(case)
         self.box = geo.box
+        self.domain = Domain(comm, self.box[0], self.box[1], 2.0 * case.smoothing_length + 0.25 * case.sph.spacing,
+                             case.parallel.cuts)
         self.walls = Walls(geo.segments, case.sph.spacing)
         self.h = case.smoothing_length
         self.rho0 = case.fluid.rho0
         self.gamma = case.fluid.gamma
         self.b_eos = tait_coefficient(self.rho0, case.fluid.gravity, case.eos_height, self.gamma)
         self.grid = CellGrid(*self.box, 2.0 * self.h)
-        self.particles = ParticleSet(len(geo.water_x) * 2)
         self._add_initial_particles(geo)
         self.time = 0.0
         self.step_count = 0
@@ -71,30 +71,34 @@ class Simulation:
 
     # ---- set-up -------------------------------------------------------------------------------------
     def _add_initial_particles(self, geo):
+        """Every rank builds the whole initial set (cheap, deterministic) and keeps its own slab of it."""
         case = self.case
         dx = case.sph.spacing
         n_water = len(geo.water_x)
-        if self.domain.rank == 0:
-            if case.sph.initial_pressure == "hydrostatic":
-                pressure = self.rho0 * case.fluid.gravity * (geo.surface_height - geo.water_y)
-            else:
-                pressure = np.zeros(n_water)
-            rho = tait_density(pressure, self.rho0, self.b_eos, self.gamma)
-            self.particles.add_owned(x=geo.water_x, y=geo.water_y, rho=rho, p=pressure,
-                                     m=np.full(n_water, self.rho0 * dx * dx), kind=FLUID,
-                                     gid=np.arange(n_water))
-            points, bodies, velocities = self.walls.virtual_particles()
-            self.particles.add_owned(x=points[:, 0], y=points[:, 1], vx=velocities[:, 0], vy=velocities[:, 1],
-                                     rho=self.rho0, m=self.rho0 * dx * dx, kind=WALL, body=bodies,
-                                     gid=n_water + np.arange(len(points)))
-        self.n_water_initial = n_water
-        self._scratch = {}
+        if case.sph.initial_pressure == "hydrostatic":
+            pressure = self.rho0 * case.fluid.gravity * (geo.surface_height - geo.water_y)
+        else:
+            pressure = np.zeros(n_water)
+        everything = ParticleSet(n_water)
+        everything.add_owned(x=geo.water_x, y=geo.water_y, rho=tait_density(pressure, self.rho0, self.b_eos, self.gamma),
+                             p=pressure, m=np.full(n_water, self.rho0 * dx * dx), kind=FLUID, gid=np.arange(n_water))
+        points, bodies, velocities = self.walls.virtual_particles()
+        everything.add_owned(x=points[:, 0], y=points[:, 1], vx=velocities[:, 0], vy=velocities[:, 1],
+                             rho=self.rho0, m=self.rho0 * dx * dx, kind=WALL, body=bodies,
+                             gid=n_water + np.arange(len(points)))
+        x, y = everything.owned("x"), everything.owned("y")
         x_min, x_max, y_min, y_max = self.box
-        water = self.particles.fluid_mask()
-        outside = ((self.particles.owned("x") < x_min) | (self.particles.owned("x") > x_max)
-                   | (self.particles.owned("y") < y_min) | (self.particles.owned("y") > y_max)) & water
+        outside = ((x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)) & everything.fluid_mask()
         if np.any(outside):
             raise ValueError(f"{np.count_nonzero(outside)} water particles start outside the domain box {self.box}")
+        self.n_water_initial = n_water
+        self.n_particles_initial = everything.n_owned
+        self.gid_checksum_initial = float(np.sum(everything.owned("gid"), dtype=np.float64))
+        self.lost_gid_sum = 0.0
+        self.domain.balance_cuts(x, everything.owned("kind"))
+        everything.keep_owned(self.domain.owner(x) == self.domain.rank)
+        self.particles = everything
+        self._scratch = {}
 
     def buffer(self, name, n, dtype=np.float64, shape=()):
         """A scratch array of at least n rows, reused between steps so the step allocates nothing."""
@@ -114,9 +118,10 @@ class Simulation:
         n = P.n_total
         self.grid.build(P.x, P.y, n)
         g = self.grid
-        pass_one(P.n_owned + P.n_halo, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, g.cell_of,
+        pass_one(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, g.cell_of,
                  g.cell_start, g.order, g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
                  P.n_neigh)
+        self.domain.update_halo(P)
         mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection,
                       P.n_owned + P.n_halo, n)
         s = self.case.sph
@@ -157,8 +162,16 @@ class Simulation:
         outside = ((x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)) & P.fluid_mask()
         if np.any(outside):
             self.n_lost += int(np.count_nonzero(outside))
+            self.lost_gid_sum += float(np.sum(P.owned("gid")[outside], dtype=np.float64))
             P.keep_owned(~outside)
+        parallel = self.case.parallel
+        if parallel.rebalance_interval and self.step_count % parallel.rebalance_interval == 0:
+            self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
         self.domain.migrate(P)
+        if parallel.check_interval and self.step_count % parallel.check_interval == 0:
+            lost, lost_gids = self.domain.sum([self.n_lost, self.lost_gid_sum])
+            self.domain.check_particles(P.owned("gid"), self.n_particles_initial - int(lost),
+                                        self.gid_checksum_initial - lost_gids, self.step_count)
         g = self.grid
         keys = owned_cells(P.n_owned, P.x, P.y, g.x_min, g.y_min, g.cell, g.ncx, g.ncy)
         P.permute_owned(np.argsort(keys, kind="stable"))

@@ -1,0 +1,117 @@
+"""Validation of the core solver at finer resolution than CI: hydrostatic tank and Martin & Moyce dam break.
+
+Runs each case through the Python API, prints the error figures and writes validation_*.png beside
+`--out`. Usage: python run_scripts/validate_core.py [--out DIR] [--columns 20 40 80]
+"""
+import argparse
+import math
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from mpi4py import MPI
+
+from parsph.config import load_case
+from parsph.outputs import Plugin
+from parsph.solver import Simulation
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+VALIDATION = HERE.parents[1] / "shared" / "validation"
+G = 9.81
+A = 0.05715
+
+
+class FrontRecorder(Plugin):
+    def __init__(self, interval):
+        super().__init__()
+        self.interval = interval
+        self.rows = []
+
+    def write(self, sim):
+        self.rows.append((sim.time, sim.global_diagnostics()["front_x"]))
+
+
+def hydrostatic(mirror, spacing):
+    case = load_case(HERE / "hydrostatic_tank.toml", [f'sph.ghost_mirror="{mirror}"', f"sph.spacing={spacing}",
+                                                      "output.progress=false"])
+    sim = Simulation(case, MPI.COMM_SELF)
+    sim.run()
+    surface = case.geometry.water_height + 0.5 * spacing
+    y = np.linspace(2 * spacing, surface - 2 * spacing, 40)
+    p = sim.interpolate(np.full_like(y, 0.5 * case.geometry.length), y, ["p"])[:, 0]
+    exact = case.fluid.rho0 * G * (surface - y)
+    fy = sim.body_forces()[0][1]
+    weight = sim.global_diagnostics()["mass"] * G
+    return y, p, exact, -fy / weight
+
+
+def dam_break(columns, h_over_dx, mirror):
+    case = load_case(HERE / "dam_break_martin_moyce.toml", [f"sph.spacing={A / columns}", f"sph.h_over_dx={h_over_dx}",
+                                                            f'sph.ghost_mirror="{mirror}"', "output.progress=false"])
+    recorder = FrontRecorder(0.001)
+    Simulation(case, MPI.COMM_SELF, [recorder]).run()
+    t, x = np.array(recorder.rows).T
+    return t * math.sqrt(2 * G / A), x / A
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/validation")
+    parser.add_argument("--columns", type=int, nargs="+", default=[20, 40, 80])
+    parser.add_argument("--h-over-dx", type=float, default=1.0)
+    parser.add_argument("--mirror", default="wall_line")
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    fig, ax = plt.subplots(figsize=(5, 4))
+    print("hydrostatic tank, 0.1 m of water, after 0.5 s")
+    for mirror, spacing in (("wall_line", 0.005), ("half_spacing", 0.005), ("half_spacing", 0.0025)):
+        y, p, exact, load = hydrostatic(mirror, spacing)
+        error = np.abs(p / exact - 1)
+        mid = np.argmin(np.abs(y - 0.5 * y.max()))
+        print(f"  mirror {mirror:12s} dx {spacing:.4f}: pressure error mid-depth {100 * error[mid]:.2f} %, "
+              f"near bed {100 * error[0]:.2f} %, max {100 * error.max():.2f} %; floor load / weight {load:.4f}")
+        ax.plot(p, y, label=f"{mirror}, dx = {spacing * 1e3:g} mm")
+    ax.plot(exact, y, "k--", label=r"$\rho g (H - y)$")
+    ax.set_xlabel("pressure [Pa]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "validation_hydrostatic.png", dpi=120)
+
+    ref = np.genfromtxt(VALIDATION / "martin_moyce1952_n2_2_front_table2.csv", delimiter=",", skip_header=5)
+    t_ref, z_ref = ref[:, 0], ref[:, 1]
+    window = (t_ref >= 1.0) & (t_ref <= 3.0)
+    grid = np.linspace(1.0, 3.0, 41)
+    fig, ax = plt.subplots(figsize=(5, 4))
+    ax.plot(t_ref, z_ref, "ko", label="Martin & Moyce (1952) Table 2")
+    ax.plot(t_ref, 1 + 2 * t_ref, "k:", label="Ritter, Z = 1 + 2T")
+    previous = None
+    print(f"dam break, Martin & Moyce n^2 = 2, h/dx = {args.h_over_dx}, mirror {args.mirror}")
+    for columns in args.columns:
+        t, z = dam_break(columns, args.h_over_dx, args.mirror)
+        error = np.interp(t_ref[window], t, z) / z_ref[window] - 1
+        line = (f"  a/dx = {columns:3d}: front error over 1 <= T <= 3: max {100 * np.max(np.abs(error)):.1f} %, "
+                f"mean {100 * np.mean(error):+.1f} %")
+        z_grid = np.interp(grid, t, z)
+        if previous is not None:
+            line += f"; max gap to a/dx = {previous[0]}: {np.max(np.abs(z_grid - previous[1])):.3f}"
+        previous = (columns, z_grid)
+        print(line)
+        ax.plot(t, z, label=f"parsph, a/dx = {columns}")
+    ax.set_xlim(0, 3.5)
+    ax.set_ylim(1, 5)
+    ax.set_xlabel(r"T = t $\sqrt{2g/a}$")
+    ax.set_ylabel("Z = x / a")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "validation_dam_break.png", dpi=120)
+    print(f"plots in {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,117 @@
+"""Two-rank runs under mpiexec against one-rank runs: same particles, forces, conservation, no hangs."""
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+MPI_SCRIPTS = Path(__file__).parent / "mpi"
+MPIEXEC = shutil.which("mpiexec")
+pytestmark = pytest.mark.mpi
+
+DAM_BREAK = {
+    "case": {"name": "mpi_dam_break"},
+    "geometry": {"type": "tank", "length": 0.4, "wall_height": 0.15, "water_length": 0.1, "water_height": 0.1},
+    "sph": {"spacing": 0.003},
+    "time": {"end_time": 1.0},
+    "output": {"progress": False},
+    "parallel": {"rebalance_interval": 20, "check_interval": 10},
+}
+
+
+def mpirun(ranks, script, *args, timeout=600):
+    assert MPIEXEC, "mpiexec is not on PATH: run_scripts/setup_env.sh installs MPICH"
+    return subprocess.run([MPIEXEC, "-n", str(ranks), sys.executable, str(MPI_SCRIPTS / script), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def run_steps(tmp_path, ranks, case, steps=200):
+    out = tmp_path / f"state_{ranks}.npz"
+    done = mpirun(ranks, "run_steps.py", json.dumps(case), steps, out)
+    assert done.returncode == 0, done.stderr
+    return np.load(out)
+
+
+@pytest.fixture(scope="module")
+def one_and_two(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("mpi")
+    return run_steps(tmp, 1, DAM_BREAK), run_steps(tmp, 2, DAM_BREAK)
+
+
+def test_two_ranks_give_the_one_rank_particles_and_forces(one_and_two):
+    one, two = one_and_two
+    assert np.array_equal(one["gid"], two["gid"])
+    assert one["time"] == two["time"]
+    for name in ("x", "y", "vx", "vy", "rho"):
+        scale = np.max(np.abs(one[name]))
+        assert np.max(np.abs(one[name] - two[name])) <= 1e-9 * scale, name
+    assert np.max(np.abs(one["vx"])) > 0.05  # the water is moving: the comparison is not of a still state
+    assert np.max(np.abs(one["forces"] - two["forces"])) <= 1e-9 * np.max(np.abs(one["forces"]))
+
+
+def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
+    one, two = one_and_two
+    n = len(one["gid"])
+    assert np.array_equal(two["gid"], np.arange(n))  # every id once: nothing lost or duplicated
+    assert np.all(two["counts"].sum(axis=1) == n)
+    assert np.all(two["counts"] > 0)
+    assert two["m"].sum() == one["m"].sum()
+
+
+def test_rebalancing_keeps_the_busiest_rank_within_10_percent_of_the_mean(one_and_two):
+    _, two = one_and_two
+    after_rebalance = two["ratios"][::20]  # rebalanced at steps 0, 20, 40, ... (the ratio of the step after)
+    assert np.all(after_rebalance <= 1.10)
+
+
+def test_a_rank_left_empty_keeps_working(tmp_path, one_and_two):
+    one, _ = one_and_two
+    case = json.loads(json.dumps(DAM_BREAK))
+    case["parallel"].update({"cuts": [10.0], "rebalance_interval": 0})
+    empty = run_steps(tmp_path, 2, case)
+    assert np.all(empty["counts"][:, 1] == 0)
+    assert np.max(np.abs(one["x"] - empty["x"])) <= 1e-9
+
+
+def test_an_exception_on_one_rank_ends_the_job(tmp_path):
+    started = time.monotonic()
+    done = mpirun(2, "fail_on_rank1.py", timeout=120)
+    assert done.returncode != 0
+    assert "deliberate failure on rank 1" in done.stderr and "rank 1 failed" in done.stderr
+    assert time.monotonic() - started < 60
+
+
+def test_cli_on_two_ranks_writes_the_one_rank_diagnostics(tmp_path):
+    case = tmp_path / "case.toml"
+    case.write_text("""
+[case]
+name = "cli_mpi"
+[geometry]
+type = "tank"
+length = 0.4
+wall_height = 0.15
+water_length = 0.1
+water_height = 0.1
+[sph]
+spacing = 0.004
+[time]
+end_time = 0.05
+[output]
+progress = false
+diagnostics_interval = 0.005
+""")
+    rows = {}
+    for ranks in (1, 2):
+        out = tmp_path / f"out{ranks}"
+        done = subprocess.run([MPIEXEC, "-n", str(ranks), sys.executable, "-m", "parsph.cli", "run", str(case),
+                               "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+        rows[ranks] = np.genfromtxt(out / "diagnostics.csv", delimiter=",", names=True)
+        assert json.loads((out / "run.json").read_text())["ranks"] == ranks
+    assert len(rows[1]) == len(rows[2]) == 11
+    for name in ("t", "mass", "kinetic_energy", "front_x", "n_water"):
+        assert rows[2][name] == pytest.approx(rows[1][name], rel=1e-9, abs=1e-12), name

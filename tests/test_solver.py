@@ -1,0 +1,99 @@
+"""The force passes on tiny particle sets, and the run's guards: blow-up stop, kept outputs, conservation."""
+import json
+
+import numpy as np
+import pytest
+
+from helpers import tank_case
+from parsph.interactions import pass_one, pass_two
+from parsph.neighbours import CellGrid
+from parsph.outputs import DiagnosticsCSV, RunRecord
+from parsph.particles import FLUID, WALL
+from parsph.solver import BlowUp, Simulation
+
+
+def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
+    x = np.array([0.0, gap * h])
+    y = np.zeros(2)
+    vx = np.array([vx0, vx1])
+    vy = np.zeros(2)
+    rho = np.full(2, 1000.0)
+    p = np.zeros(2)
+    m = np.full(2, 0.1)
+    kind = np.array(kinds, np.int8)
+    body = np.zeros(2, np.int16)
+    out = {k: np.zeros(2) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "ax", "ay")}
+    n_neigh = np.zeros(2, np.int32)
+    grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
+    grid.build(x, y, 2)
+    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy)
+    pass_one(2, x, y, vx, vy, rho, m, kind, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
+             out["xsph_x"], out["xsph_y"], n_neigh)
+    reaction = np.zeros((2, 1, 3))
+    pass_two(2, x, y, vx, vy, rho, p, m, kind, body, out["sxx"], out["sxy"], out["syy"], h, *args,
+             1000.0, 1.0e5, 7.0, 0.01, 0.0, 0.0, h, 10.0, 12, 4, 0.0, 0.0, np.zeros((1, 2)),
+             out["ax"], out["ay"], reaction)
+    return out, reaction
+
+
+def test_artificial_viscosity_decelerates_an_approaching_pair_and_spares_a_receding_one():
+    out, _ = two_particle_accelerations(+1.0, -1.0)
+    assert out["ax"][0] < 0.0 < out["ax"][1]
+    assert out["ax"][0] == pytest.approx(-out["ax"][1])  # equal masses: momentum is conserved
+    out, _ = two_particle_accelerations(-1.0, +1.0)
+    assert out["ax"].tolist() == [0.0, 0.0]
+
+
+def test_continuity_compresses_an_approaching_pair():
+    out, _ = two_particle_accelerations(+1.0, -1.0)
+    assert out["drho"][0] > 0.0 and out["drho"][1] > 0.0
+
+
+def test_wall_force_pushes_water_off_a_virtual_particle_and_is_reacted_by_the_body():
+    out, reaction = two_particle_accelerations(0.0, 0.0, kinds=(FLUID, WALL), gap=0.5, h=0.01)
+    # r = 0.005 = r0 / 2 with r0 = h = 0.01 and D = 10: a = D (2^12 - 2^4) / r^2 * x_ij
+    expected = 10.0 * (2.0 ** 12 - 2.0 ** 4) / 0.005 ** 2 * (0.0 - 0.005)
+    assert out["ax"][0] == pytest.approx(expected)
+    assert reaction[0, 0, 0] == pytest.approx(-0.1 * expected)
+
+
+def test_blow_up_stops_the_run_with_a_message_and_keeps_the_outputs(tmp_path, comm):
+    case = tank_case(geometry={"water_length": 0.1}, output={"max_speed": 0.3, "diagnostics_interval": 0.005},
+                     time={"end_time": 1.0})
+    sim = Simulation(case, comm, [RunRecord(tmp_path), DiagnosticsCSV(tmp_path, 0.005)])
+    with pytest.raises(BlowUp, match=r"blew up at step \d+, t = .* above the bound 0.3 m/s"):
+        sim.run()
+    assert sim.time < 1.0
+    rows = (tmp_path / "diagnostics.csv").read_text().splitlines()
+    assert len(rows) >= 3 and rows[-1].split(",")[0] != "t"
+    assert json.loads((tmp_path / "run.json").read_text())["status"] == "blown up"
+
+
+def test_a_water_particle_outside_the_domain_is_refused(comm, monkeypatch):
+    from parsph import geometry
+    original = geometry.tank
+
+    def leaky(case):
+        geo = original(case)
+        geo.water_x[0] = 10.0
+        return geo
+
+    monkeypatch.setitem(geometry.BUILDERS, "tank", leaky)
+    with pytest.raises(ValueError, match="1 water particles start outside the domain box"):
+        Simulation(tank_case(), comm)
+
+
+def test_dam_break_conserves_mass_and_bounds_energy(comm):
+    case = tank_case(geometry={"water_length": 0.05, "water_height": 0.1}, time={"end_time": 0.08})
+    sim = Simulation(case, comm)
+    before = sim.global_diagnostics()
+    sim.run()
+    after = sim.global_diagnostics()
+    assert after["mass"] == before["mass"] and after["n_water"] == before["n_water"]
+    # before the front reaches the far wall: mechanical energy may only decrease (artificial viscosity),
+    # slowly at alpha = 0.01, while potential energy turns into kinetic
+    total_before = before["kinetic_energy"] + before["potential_energy"]
+    total_after = after["kinetic_energy"] + after["potential_energy"]
+    assert total_after < total_before
+    assert total_after > 0.95 * total_before
+    assert after["kinetic_energy"] > 0.2 * before["potential_energy"]
