@@ -3,6 +3,7 @@ import argparse
 import logging
 import os
 import sys
+import time
 import traceback
 from pathlib import Path
 
@@ -47,9 +48,11 @@ def abort_on_exception(comm):
         return
 
     def hook(kind, value, tb):
-        sys.stderr.write(f"parsph: rank {comm.Get_rank()} failed; aborting all {comm.Get_size()} ranks\n")
-        traceback.print_exception(kind, value, tb)
-        sys.stderr.flush()
+        message = (f"parsph: rank {comm.Get_rank()} failed; aborting all {comm.Get_size()} ranks\n"
+                   + "".join(traceback.format_exception(kind, value, tb)))
+        # one write, and a moment for the launcher to forward it, before Abort kills the output pipes
+        os.write(2, message.encode())
+        time.sleep(0.2)
         comm.Abort(1)
 
     sys.excepthook = hook

@@ -24,9 +24,12 @@ class CellGrid:
         counting_sort(x, y, n, self.x_min, self.y_min, self.cell, self.ncx, self.ncy,
                       self.cell_of, self.cell_start, self.order)
 
-    def owned_order(self, n_owned):
-        """Permutation that sorts the owned rows by cell (a stable sort of their cell index)."""
-        return np.argsort(self.cell_of[:n_owned], kind="stable")
+    def sorted_by_cell(self, x, y, n):
+        """Permutation that sorts the first n particles by cell, stable (a counting sort)."""
+        order = np.empty(n, np.int64)
+        counting_sort(x, y, n, self.x_min, self.y_min, self.cell, self.ncx, self.ncy,
+                      np.empty(n, np.int64), np.zeros(self.ncx * self.ncy + 1, np.int64), order)
+        return order
 
 
 @numba.njit(cache=True)

@@ -1,4 +1,5 @@
 """One particle set as contiguous arrays, with owned | halo | ghost segments and global ids."""
+import numba
 import numpy as np
 
 FLUID = 0
@@ -78,11 +79,23 @@ class ParticleSet:
         self.n_halo = self.n_ghost = 0
 
     def permute_owned(self, order):
-        """Reorder the owned rows so that row k becomes the old row order[k]."""
-        for array in self.arrays.values():
-            array[: self.n_owned] = array[: self.n_owned][order]
+        """Reorder the owned rows so that row k becomes the old row order[k] (into spare arrays, then swapped)."""
+        spare = self.__dict__.setdefault("_spare", {})
+        for name, array in self.arrays.items():
+            other = spare.get(name)
+            if other is None or other.shape[0] != array.shape[0]:
+                other = np.empty_like(array)
+            gather(array, order, self.n_owned, other)
+            spare[name] = array
+            self.arrays[name] = other
 
     def snapshot(self, names=None):
         """Copies of the owned rows of the named fields (all fields by default)."""
         names = names or list(self.arrays)
         return {name: self.owned(name).copy() for name in names}
+
+
+@numba.njit(parallel=True, cache=True)
+def gather(source, order, n, target):
+    for k in numba.prange(n):
+        target[k] = source[order[k]]

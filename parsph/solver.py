@@ -1,6 +1,8 @@
 """The simulation: builds the particle set from a case and advances it; the main loop reads like the physics."""
 import math
 import time as wallclock
+from collections import defaultdict
+from contextlib import contextmanager
 
 import numba
 import numpy as np
@@ -67,6 +69,7 @@ class Simulation:
         self.evaluations = 0
         self.particle_evaluations = 0
         self.wall_seconds = 0.0
+        self.timers = defaultdict(float)
         self.evaluate()
 
     # ---- set-up -------------------------------------------------------------------------------------
@@ -108,29 +111,42 @@ class Simulation:
             self._scratch[name] = array
         return array
 
+    @contextmanager
+    def phase(self, name):
+        """Accumulate the wall time of a phase of the step in self.timers[name]."""
+        started = wallclock.perf_counter()
+        yield
+        self.timers[name] += wallclock.perf_counter() - started
+
     # ---- one force evaluation -----------------------------------------------------------------------
     def evaluate(self):
         """Accelerations, density rates and XSPH sums of the owned water at the current (predicted) state."""
         P = self.particles
-        equation_of_state(P.n_owned, P.kind, P.rho, P.p, self.rho0, self.b_eos, self.gamma)
-        self.domain.exchange_halo(P)
-        self.make_ghosts()
-        n = P.n_total
-        self.grid.build(P.x, P.y, n)
-        g = self.grid
-        pass_one(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, g.cell_of,
-                 g.cell_start, g.order, g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
-                 P.n_neigh)
-        self.domain.update_halo(P)
-        mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection,
-                      P.n_owned + P.n_halo, n)
         s = self.case.sph
+        g = self.grid
+        with self.phase("pressure"):
+            equation_of_state(P.n_owned, P.kind, P.rho, P.p, self.rho0, self.b_eos, self.gamma)
+        with self.phase("halo"):
+            self.domain.exchange_halo(P)
+        with self.phase("ghosts"):
+            self.make_ghosts()
+        n = P.n_total
+        with self.phase("neighbour search"):
+            g.build(P.x, P.y, n)
+        with self.phase("pass 1"):
+            pass_one(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, g.cell_of, g.cell_start, g.order,
+                     g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y, P.n_neigh)
+        with self.phase("halo"):
+            self.domain.update_halo(P)
+        with self.phase("ghosts"):
+            mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
         reaction = self.buffer("reaction", n, shape=(len(self.walls.bodies), 3))
-        pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, P.sxx, P.sxy, P.syy,
-                 self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, self.rho0, self.b_eos, self.gamma,
-                 s.alpha, s.beta, self.case.fluid.viscosity, s.spacing, self.case.repulsion_strength,
-                 s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
-                 self.walls.body_centres, P.ax, P.ay, reaction)
+        with self.phase("pass 2"):
+            pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, P.sxx, P.sxy, P.syy,
+                     self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, self.rho0, self.b_eos, self.gamma,
+                     s.alpha, s.beta, self.case.fluid.viscosity, s.spacing, self.case.repulsion_strength,
+                     s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
+                     self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
         self.evaluations += 1
         self.particle_evaluations += n
@@ -166,15 +182,16 @@ class Simulation:
             P.keep_owned(~outside)
         parallel = self.case.parallel
         if parallel.rebalance_interval and self.step_count % parallel.rebalance_interval == 0:
-            self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
-        self.domain.migrate(P)
-        if parallel.check_interval and self.step_count % parallel.check_interval == 0:
-            lost, lost_gids = self.domain.sum([self.n_lost, self.lost_gid_sum])
-            self.domain.check_particles(P.owned("gid"), self.n_particles_initial - int(lost),
-                                        self.gid_checksum_initial - lost_gids, self.step_count)
-        g = self.grid
-        keys = owned_cells(P.n_owned, P.x, P.y, g.x_min, g.y_min, g.cell, g.ncx, g.ncy)
-        P.permute_owned(np.argsort(keys, kind="stable"))
+            with self.phase("rebalance"):
+                self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
+        with self.phase("migration"):
+            self.domain.migrate(P)
+            if parallel.check_interval and self.step_count % parallel.check_interval == 0:
+                lost, lost_gids = self.domain.sum([self.n_lost, self.lost_gid_sum])
+                self.domain.check_particles(P.owned("gid"), self.n_particles_initial - int(lost),
+                                            self.gid_checksum_initial - lost_gids, self.step_count)
+        with self.phase("sort by cell"):
+            P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned))
         P.n_halo = P.n_ghost = 0
 
     def step(self, dt):
@@ -185,15 +202,18 @@ class Simulation:
         vx_half = self.buffer("vx_half", n)
         vy_half = self.buffer("vy_half", n)
         rho_half = self.buffer("rho_half", n)
-        kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
-        drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, self.case.sph.xsph_eps, dt)
-        kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
+        with self.phase("integration"):
+            kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
+            drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, self.case.sph.xsph_eps, dt)
+            kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
         self.time += dt
         self.walls.move_to(self.time)
         self.evaluate()
-        kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
+        with self.phase("integration"):
+            kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
         self.step_count += 1
-        self.check_health()
+        with self.phase("reductions"):
+            self.check_health()
 
     def next_dt(self):
         """The case's fixed dt, or the CFL bound (17) and the force bound, reduced over ranks."""

@@ -118,12 +118,12 @@ def _in_reach(px, py, s, start, tangent, normal, length, reach):
     return d > 0.0 and d < reach and t >= 0.0 and t <= length[s]
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
 def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, length, corners, reach):
     """Ghosts per source particle: one per segment in reach, plus one per concave corner with both in reach."""
     counts = np.zeros(n_src, np.int64)
     n_seg = start.shape[0]
-    for i in range(n_src):
+    for i in numba.prange(n_src):
         if kind[i] != fluid_kind:
             continue
         c = 0
@@ -138,7 +138,7 @@ def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, length, 
     return counts
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
 def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, offsets, n_src, fluid_kind, ghost_kind,
                 start, tangent, normal, length, velocity, seg_body, corners, reach, parent, reflection):
     """Write the ghost rows at n_src + offsets[i]: mirrored position and velocity, the parent's other fields.
@@ -147,7 +147,7 @@ def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, offsets, n_src, fluid_kind,
     tensors of pass 1 can be mirrored as R S R^T.
     """
     n_seg = start.shape[0]
-    for i in range(n_src):
+    for i in numba.prange(n_src):
         if kind[i] != fluid_kind:
             continue
         g = n_src + offsets[i]

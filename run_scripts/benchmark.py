@@ -1,24 +1,33 @@
-"""Throughput of the solver on a 2-D dam break: particle-steps and neighbour pairs per second, memory.
+"""Throughput of the solver on a 2-D dam break: particle-steps and neighbour pairs per second, memory, phases.
 
 Prints medians of several repeats of a fixed number of steps; the first force evaluation (JIT compile
-or cache load) is timed apart. Usage: python run_scripts/benchmark.py [--water 20000] [--steps 200]
+or cache load) is timed apart. A particle-step is one force evaluation of one particle (water and
+wall virtual particles both count). Usage:
+  python run_scripts/benchmark.py [--water 20000] [--steps 200] [--repeats 3] [--h-over-dx 1.0]
+  python run_scripts/benchmark.py --ranks 1 2 --water 100000   # scaling: each rank count under mpiexec
 """
 import argparse
+import json
 import math
 import resource
+import shutil
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-import numba
 import numpy as np
 from mpi4py import MPI
 
-from parsph.config import validate
-from parsph.particles import FLUID
+PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "migration", "rebalance", "sort by cell",
+          "integration", "pressure", "reductions")
 
 
 def dam_break_case(n_water, h_over_dx):
     """Water block 2:1 (length:height) of about n_water particles in a tank four times its length."""
+    from parsph.config import validate
     height = 0.25
     length = 2 * height
     spacing = math.sqrt(length * height / n_water)
@@ -28,6 +37,7 @@ def dam_break_case(n_water, h_over_dx):
                      "water_height": height},
         "sph": {"spacing": spacing, "h_over_dx": h_over_dx},
         "time": {"end_time": 10.0},
+        "parallel": {"rebalance_interval": 50},
         "output": {"progress": False},
     }, "<benchmark>")
 
@@ -36,48 +46,95 @@ def rss_bytes():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
+def measure(args):
+    """Run on COMM_WORLD; rank 0 returns the figures."""
+    import numba
+
+    from parsph.cli import configure_threads
+    from parsph.particles import FLUID
+    from parsph.solver import Simulation
+
+    comm = MPI.COMM_WORLD
+    threads = configure_threads(comm, args.threads)
+    rss_before = rss_bytes()
+    case = dam_break_case(args.water, args.h_over_dx)
+    started = time.perf_counter()
+    sim = Simulation(case, comm)
+    first = time.perf_counter() - started
+    P = sim.particles
+    n_particles = int(sim.domain.sum([P.n_owned])[0])
+    n_water = int(sim.domain.sum([np.count_nonzero(P.fluid_mask())])[0])
+    rates, pair_rates, phase_runs = [], [], []
+    for _ in range(args.repeats):
+        sim.timers.clear()
+        pairs = 0
+        comm.Barrier()
+        t0 = time.perf_counter()
+        for _ in range(args.steps):
+            sim.step(sim.next_dt())
+            pairs += int(P.n_neigh[: P.n_owned][P.kind[: P.n_owned] == FLUID].sum())
+        elapsed = sim.domain.max(time.perf_counter() - t0)
+        rates.append(n_particles * args.steps / elapsed)
+        pair_rates.append(sim.domain.sum([pairs])[0] / elapsed)
+        phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / args.steps for name in PHASES})
+    peak = sim.domain.sum([rss_bytes() - rss_before])[0]
+    median = statistics.median(rates)
+    best = rates.index(median)
+    return {
+        "ranks": comm.Get_size(), "threads": threads, "numba_threading_layer": numba.threading_layer(),
+        "water": n_water, "particles": n_particles, "h_over_dx": args.h_over_dx, "first_evaluation_s": first,
+        "rates": rates, "rate": median, "pair_rate": statistics.median(pair_rates),
+        "neighbours": statistics.median(pair_rates) / median * n_particles / n_water,
+        "bytes_per_particle": peak / n_particles, "phases": phase_runs[best],
+        "load_ratio": sim.domain.load_ratio(P.owned("kind")),
+    }
+
+
+def report(result):
+    print(f"{result['ranks']} rank(s) x {result['threads']} thread(s): {result['water']} water + "
+          f"{result['particles'] - result['water']} wall particles, h/dx = {result['h_over_dx']}")
+    print(f"  first evaluation (JIT compile or cache load): {result['first_evaluation_s']:.2f} s")
+    print(f"  particle-steps per second: {result['rate'] / 1e6:.3f} M (median; runs "
+          f"{', '.join(f'{r / 1e6:.3f}' for r in result['rates'])})")
+    print(f"  neighbour pairs per second: {result['pair_rate'] / 1e6:.2f} M; mean neighbours per water particle "
+          f"{result['neighbours']:.1f}; load ratio {result['load_ratio']:.3f}")
+    print(f"  peak memory above start-up: {result['bytes_per_particle']:.0f} B per particle")
+    total = sum(result["phases"].values())
+    print("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in result["phases"].items() if t > 0)
+          + f" (sum {1e3 * total:.2f} ms)")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--water", type=int, default=20000, help="water particles (about)")
     parser.add_argument("--steps", type=int, default=200, help="steps per repeat")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--h-over-dx", type=float, default=1.0)
-    parser.add_argument("--threads", type=int, default=0, help="Numba threads (default: Numba's)")
+    parser.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: cores / ranks)")
+    parser.add_argument("--ranks", type=int, nargs="+", help="scaling mode: run each rank count under mpiexec")
+    parser.add_argument("--json", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.threads:
-        numba.set_num_threads(args.threads)
-    from parsph.solver import Simulation
-
-    rss_before = rss_bytes()
-    case = dam_break_case(args.water, args.h_over_dx)
-    started = time.perf_counter()
-    sim = Simulation(case, MPI.COMM_WORLD)
-    first = time.perf_counter() - started
-    P = sim.particles
-    n_particles = P.n_owned
-    n_water = int(np.count_nonzero(P.fluid_mask()))
-    rates, pair_rates = [], []
-    for _ in range(args.repeats):
-        pairs = 0
-        elapsed = 0.0
-        for _ in range(args.steps):
-            dt = sim.next_dt()
-            t0 = time.perf_counter()
-            sim.step(dt)
-            elapsed += time.perf_counter() - t0
-            pairs += int(P.n_neigh[: P.n_owned][P.kind[: P.n_owned] == FLUID].sum())
-        rates.append(n_particles * args.steps / elapsed)
-        pair_rates.append(pairs / elapsed)
-    peak = rss_bytes()
-    print(f"dam break: {n_water} water + {n_particles - n_water} wall particles, h/dx = {args.h_over_dx}, "
-          f"{numba.get_num_threads()} Numba threads, {MPI.COMM_WORLD.Get_size()} rank(s)")
-    print(f"first evaluation (JIT compile or cache load): {first:.2f} s")
-    print(f"particle-steps per second: {statistics.median(rates) / 1e6:.3f} M "
-          f"(median of {args.repeats} x {args.steps} steps; runs {', '.join(f'{r / 1e6:.3f}' for r in rates)})")
-    print(f"neighbour pairs per second: {statistics.median(pair_rates) / 1e6:.2f} M, "
-          f"mean neighbours per water particle {statistics.median(pair_rates) / statistics.median(rates) * n_particles / n_water:.1f}")
-    print(f"peak memory: {(peak - rss_before) / n_particles:.0f} B per particle above start-up "
-          f"({peak / 2**20:.0f} MiB resident)")
+    if args.ranks:
+        results = []
+        for ranks in args.ranks:
+            with tempfile.TemporaryDirectory() as tmp:
+                out = Path(tmp) / "result.json"
+                command = [shutil.which("mpiexec"), "-n", str(ranks), sys.executable, __file__, "--json", str(out),
+                           "--water", str(args.water), "--steps", str(args.steps), "--repeats", str(args.repeats),
+                           "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads)]
+                subprocess.run(command, check=True)
+                results.append(json.loads(out.read_text()))
+            report(results[-1])
+        base = results[0]
+        for result in results[1:]:
+            print(f"speedup {base['ranks']} -> {result['ranks']} ranks: {result['rate'] / base['rate']:.2f}")
+        return
+    result = measure(args)
+    if MPI.COMM_WORLD.Get_rank() == 0:
+        if args.json:
+            Path(args.json).write_text(json.dumps(result))
+        else:
+            report(result)
 
 
 if __name__ == "__main__":
