@@ -61,7 +61,7 @@ def abort_on_exception(comm):
 def run(args):
     from mpi4py import MPI
 
-    from .outputs import DiagnosticsCSV, Progress, RunRecord
+    from .outputs import BodyForces, DiagnosticsCSV, Progress, RunRecord
     from .solver import BlowUp, Simulation
 
     comm = MPI.COMM_WORLD
@@ -74,6 +74,9 @@ def run(args):
     _setup_logging(comm.Get_rank(), out_dir)
     threads = configure_threads(comm, args.threads)
     plugins = [RunRecord(out_dir), DiagnosticsCSV(out_dir, case.output.diagnostics_interval)]
+    if case.geometry.girder:
+        plugins.append(BodyForces(out_dir, "girder", case.output.forces_interval, case.output.average_window,
+                                  case.geometry.span))
     if case.output.progress and not args.quiet:
         plugins.append(Progress(case.time.end_time))
     log.info("case %s from %s -> %s on %d rank(s) x %d Numba thread(s)", case.case.name, args.case, out_dir,

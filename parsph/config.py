@@ -61,14 +61,6 @@ SCHEMA = {
         Key("name", str, REQUIRED, "", "short name of the case, used in output file names"),
         Key("description", str, "", "", "free text kept with the results"),
     ),
-    "geometry": _keys(
-        Key("type", str, REQUIRED, "", "geometry builder: 'tank' (closed rectangular tank, water block at its left wall)",
-            choices=("tank",)),
-        Key("length", float, REQUIRED, "m", "inner length of the tank (x)", positive=True),
-        Key("wall_height", float, REQUIRED, "m", "height of the side walls (y)", positive=True),
-        Key("water_length", float, REQUIRED, "m", "length of the water block against the left wall", positive=True),
-        Key("water_height", float, REQUIRED, "m", "initial depth of still water H", positive=True),
-    ),
     "fluid": _keys(
         Key("rho0", float, 1000.0, "kg/m^3", "reference density of water", positive=True),
         Key("gamma", float, 7.0, "-", "exponent of the Tait equation of state (9)", positive=True),
@@ -84,9 +76,10 @@ SCHEMA = {
         Key("beta", float, 0.0, "-", "artificial viscosity beta of (12)", non_negative=True),
         Key("xsph_eps", float, 0.01, "-", "XSPH coefficient eps of (13)", non_negative=True),
         Key("ghost_kappa", float, 2.0, "-", "ghosts mirror water within kappa*h of a wall", positive=True),
-        Key("ghost_mirror", str, "wall_line", "", "line ghosts mirror across: the paper's 'wall_line' of virtual "
-            "particles, or 'half_spacing' inside the water (its volume's edge), so ghosts continue the lattice",
-            choices=("wall_line", "half_spacing")),
+        Key("wall_layout", str, "paper", "", "'paper': virtual particles on the wall surface, water from one "
+            "spacing off it; 'surface_fitted': virtual particles half a spacing inside the solid, water from half a "
+            "spacing off the surface, so the water's volume ends on the surface (README, Validation)",
+            choices=("paper", "surface_fitted")),
         Key("repulsion_strength", float, 0.0, "m^2/s^2", "D of the wall force (15); 0 means 5 g H",
             non_negative=True),
         Key("repulsion_n1", int, 12, "-", "exponent n1 of the wall force (15)", positive=True),
@@ -109,11 +102,48 @@ SCHEMA = {
     ),
     "output": _keys(
         Key("diagnostics_interval", float, 0.001, "s", "simulated time between rows of diagnostics.csv", positive=True),
+        Key("forces_interval", float, 0.001, "s", "simulated time between rows of forces.csv (the load cell's rate)",
+            positive=True),
+        Key("average_window", float, 0.1, "s", "trailing moving-average window of the forces", positive=True),
         Key("max_speed", float, 0.0, "m/s", "a water speed above this stops the run as blown up; 0 means c0",
             non_negative=True),
         Key("front_min_neighbours", int, 4, "-", "the surge front is the largest x of water with this many neighbours",
             non_negative=True),
         Key("progress", bool, True, "", "show a progress bar on rank 0"),
+    ),
+}
+
+
+_GIRDER = (
+    Key("girder", bool, False, "", "a fixed box girder in the water's way"),
+    Key("girder_x", float, 1.5, "m", "x of the girder's upstream face", non_negative=False),
+    Key("girder_width", float, 0.10, "m", "girder width along the flow", positive=True),
+    Key("girder_depth", float, 0.03, "m", "girder depth (vertical)", positive=True),
+    Key("girder_bottom", float, 0.05, "m", "height of the girder's underside above the bed", non_negative=True),
+    Key("span", float, 0.10, "m", "model span across the flume, to turn N/m of the 2-D model into N", positive=True),
+)
+
+GEOMETRY = {
+    "tank": _keys(
+        Key("type", str, REQUIRED, "", "geometry builder: 'tank' or 'flume'", choices=("tank", "flume")),
+        Key("length", float, REQUIRED, "m", "inner length of the tank (x)", positive=True),
+        Key("wall_height", float, REQUIRED, "m", "height of the side walls (y)", positive=True),
+        Key("water_length", float, REQUIRED, "m", "length of the water block against the left wall", positive=True),
+        Key("water_height", float, REQUIRED, "m", "initial depth of still water H", positive=True),
+        *_GIRDER,
+    ),
+    "flume": _keys(
+        Key("type", str, REQUIRED, "", "geometry builder: 'tank' or 'flume'", choices=("tank", "flume")),
+        Key("tank_length", float, 2.0, "m", "reservoir length upstream of the gate (assumption: not in the paper)",
+            positive=True),
+        Key("tank_wall_height", float, 0.5, "m", "height of the reservoir's back wall", positive=True),
+        Key("water_height", float, 0.30, "m", "still-water depth H in the reservoir", positive=True),
+        Key("flume_length", float, 4.0, "m", "dry flume bed past the gate to its open end (assumption)", positive=True),
+        Key("gate_speed", float, 1.0, "m/s", "upward speed of the gate from t = 0", non_negative=True),
+        Key("gate_height", float, 0.5, "m", "height of the gate's top at t = 0", positive=True),
+        Key("gate_removal_height", float, 0.6, "m", "gate particles above this height leave the computation",
+            positive=True),
+        *(_k if _k.name != "girder" else dataclasses.replace(_k, default=True) for _k in _GIRDER),
     ),
 }
 
@@ -124,6 +154,7 @@ def _section_class(section, keys):
 
 
 SECTIONS = {section: _section_class(section, keys) for section, keys in SCHEMA.items()}
+GEOMETRY_SECTIONS = {kind: _section_class(f"{kind}_geometry", keys) for kind, keys in GEOMETRY.items()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,7 +171,7 @@ class Case:
     output: object
 
     def as_dict(self):
-        return {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA}
+        return {s: dataclasses.asdict(getattr(self, s)) for s in ("case", "geometry", *list(SCHEMA)[1:])}
 
     @property
     def eos_height(self):
@@ -151,8 +182,14 @@ class Case:
         return self.sph.h_over_dx * self.sph.spacing
 
     @property
-    def mirror_offset(self):
-        return 0.5 * self.sph.spacing if self.sph.ghost_mirror == "half_spacing" else 0.0
+    def water_gap(self):
+        """Distance from a wall surface to the nearest water particle at the start."""
+        return self.sph.spacing if self.sph.wall_layout == "paper" else 0.5 * self.sph.spacing
+
+    @property
+    def virtual_inset(self):
+        """Depth of the virtual particles inside the solid, below its surface (the ghosts' mirror line)."""
+        return self.sph.spacing - self.water_gap
 
     @property
     def repulsion_strength(self):
@@ -199,32 +236,42 @@ def load_case(path, overrides=()):
     return validate(raw, str(path))
 
 
+def _resolve_section(section, keys, given, source):
+    if not isinstance(given, dict):
+        raise CaseError(f"{source}: [{section}] must be a table")
+    for name in given:
+        if name not in keys:
+            raise CaseError(f"{source}: unknown key '{name}' in [{section}]; known: {', '.join(keys)}")
+    values = {}
+    for name, key in keys.items():
+        if name not in given:
+            if key.default is REQUIRED:
+                raise CaseError(f"{source}: missing required key '{name}' in [{section}] ({key.doc})")
+            values[name] = key.default
+            continue
+        value = given[name]
+        problem = key.check(value)
+        if problem:
+            raise CaseError(f"{source}: [{section}] {name} = {value!r}: {problem}")
+        values[name] = float(value) if key.kind is float else value
+    return values
+
+
 def validate(raw, source="<case>"):
     """Validate a case as nested dicts (as read from TOML) and resolve its defaults."""
     for section in raw:
-        if section not in SCHEMA:
-            raise CaseError(f"{source}: unknown section [{section}]; known: {', '.join(SCHEMA)}")
-    resolved = {}
+        if section not in SCHEMA and section != "geometry":
+            raise CaseError(f"{source}: unknown section [{section}]; known: geometry, {', '.join(SCHEMA)}")
+    geometry = raw.get("geometry")
+    if not isinstance(geometry, dict) or "type" not in geometry:
+        raise CaseError(f"{source}: missing required key 'type' in [geometry] (one of {', '.join(GEOMETRY)})")
+    if geometry["type"] not in GEOMETRY:
+        raise CaseError(f"{source}: [geometry] type = {geometry['type']!r}: must be one of "
+                        f"{', '.join(map(repr, GEOMETRY))}")
+    resolved = {"geometry": GEOMETRY_SECTIONS[geometry["type"]](
+        **_resolve_section("geometry", GEOMETRY[geometry["type"]], geometry, source))}
     for section, keys in SCHEMA.items():
-        given = raw.get(section, {})
-        if not isinstance(given, dict):
-            raise CaseError(f"{source}: [{section}] must be a table")
-        for name in given:
-            if name not in keys:
-                raise CaseError(f"{source}: unknown key '{name}' in [{section}]; known: {', '.join(keys)}")
-        values = {}
-        for name, key in keys.items():
-            if name not in given:
-                if key.default is REQUIRED:
-                    raise CaseError(f"{source}: missing required key '{name}' in [{section}] ({key.doc})")
-                values[name] = key.default
-                continue
-            value = given[name]
-            problem = key.check(value)
-            if problem:
-                raise CaseError(f"{source}: [{section}] {name} = {value!r}: {problem}")
-            values[name] = float(value) if key.kind is float else value
-        resolved[section] = SECTIONS[section](**values)
+        resolved[section] = SECTIONS[section](**_resolve_section(section, keys, raw.get(section, {}), source))
     case = Case(source=source, **resolved)
     _check_consistency(case, source)
     return case
@@ -232,16 +279,38 @@ def validate(raw, source="<case>"):
 
 def _check_consistency(case, source):
     g = case.geometry
-    if g.water_length > g.length + 1e-12:
-        raise CaseError(f"{source}: [geometry] water_length = {g.water_length} puts water outside the tank "
-                        f"(length = {g.length})")
-    if g.water_height > g.wall_height + 1e-12:
-        raise CaseError(f"{source}: [geometry] water_height = {g.water_height} puts water above the walls "
-                        f"(wall_height = {g.wall_height})")
     dx = case.sph.spacing
-    if min(g.water_length, g.water_height) < 2 * dx:
-        raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the water block "
-                        f"({g.water_length} x {g.water_height} m needs at least two particles across)")
+    if g.type == "tank":
+        if g.water_length > g.length + 1e-12:
+            raise CaseError(f"{source}: [geometry] water_length = {g.water_length} puts water outside the tank "
+                            f"(length = {g.length})")
+        if g.water_height > g.wall_height + 1e-12:
+            raise CaseError(f"{source}: [geometry] water_height = {g.water_height} puts water above the walls "
+                            f"(wall_height = {g.wall_height})")
+        if min(g.water_length, g.water_height) < 2 * dx:
+            raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the water block "
+                            f"({g.water_length} x {g.water_height} m needs at least two particles across)")
+        x_range, top = (0.0, g.length), g.wall_height
+    else:
+        if g.water_height > g.tank_wall_height + 1e-12:
+            raise CaseError(f"{source}: [geometry] water_height = {g.water_height} puts water above the tank wall "
+                            f"(tank_wall_height = {g.tank_wall_height})")
+        if g.gate_height < g.water_height:
+            raise CaseError(f"{source}: [geometry] gate_height = {g.gate_height} is below the water "
+                            f"(water_height = {g.water_height})")
+        if min(g.tank_length, g.water_height) < 2 * dx:
+            raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the reservoir")
+        x_range, top = (0.0, g.flume_length), g.tank_wall_height
+    if g.girder:
+        if g.girder_x < x_range[0] or g.girder_x + g.girder_width > x_range[1]:
+            raise CaseError(f"{source}: [geometry] girder_x = {g.girder_x}: the girder "
+                            f"[{g.girder_x}, {g.girder_x + g.girder_width}] m lies outside the bed {list(x_range)}")
+        if g.girder_bottom + g.girder_depth > top:
+            raise CaseError(f"{source}: [geometry] girder_bottom = {g.girder_bottom}: the girder's top is above "
+                            f"the walls ({top} m)")
+        if min(g.girder_width, g.girder_depth) < 2 * dx:
+            raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the girder "
+                            f"({g.girder_width} x {g.girder_depth} m)")
     dt = case.time.dt
     if isinstance(dt, str) and dt != "adaptive":
         raise CaseError(f"{source}: [time] dt = {dt!r}: expected a number or 'adaptive'")

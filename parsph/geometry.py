@@ -17,18 +17,40 @@ class Geometry:
     surface_height: float  # free-surface level of the still water, for the hydrostatic start
 
 
-def water_block(x0, x1, y0, y1, dx):
-    """Lattice at spacing dx filling [x0, x1] x [y0, y1], rows and columns kept one spacing off x0 and y0.
+def water_block(x_lo, x_hi, y_lo, y_hi, dx, gap, x_wall=None):
+    """Lattice at spacing dx for water filling [x_lo, x_hi] x [y_lo, y_hi] against walls at x_lo and y_lo.
 
-    The first row and column sit at distance dx = r0 from the walls they touch, where the wall force
-    (15) vanishes, so still water starts in equilibrium with its virtual particles.
+    The first column and row sit `gap` off those walls (case.water_gap): one spacing (= r0) in the paper's
+    layout, where the wall force (15) vanishes so still water starts in equilibrium with its virtual
+    particles; half a spacing in the surface-fitted layout. The water's far edges x_hi and y_hi are
+    where the particles' own volumes end; `x_wall`, if given, is a wall at the far end kept `gap` off too.
     """
-    nx = int(np.floor((x1 - x0) / dx + 1e-9))
-    ny = int(np.floor((y1 - y0) / dx + 1e-9))
-    xs = x0 + dx * np.arange(1, nx + 1)
-    ys = y0 + dx * np.arange(1, ny + 1)
+    edge = dx - gap  # how far the last particle's volume reaches beyond it, as counted by the layout
+    x_last = x_hi - edge if x_wall is None else min(x_hi - edge, x_wall - gap)
+    nx = int(np.floor((x_last - x_lo - gap) / dx + 1e-9)) + 1
+    ny = int(np.floor((y_hi - edge - y_lo - gap) / dx + 1e-9)) + 1
+    xs = x_lo + gap + dx * np.arange(nx)
+    ys = y_lo + gap + dx * np.arange(ny)
     gx, gy = np.meshgrid(xs, ys, indexing="xy")
     return gx.ravel(), gy.ravel()
+
+
+def girder_segments(g):
+    """The box girder's outline, clockwise so that its normals point out into the water."""
+    x0, x1 = g.girder_x, g.girder_x + g.girder_width
+    y0, y1 = g.girder_bottom, g.girder_bottom + g.girder_depth
+    return [Segment((x1, y0), (x0, y0), "girder"), Segment((x0, y0), (x0, y1), "girder"),
+            Segment((x0, y1), (x1, y1), "girder"), Segment((x1, y1), (x1, y0), "girder")]
+
+
+def clear_of_girder(g, x, y, gap):
+    """Keep the water `gap` off the girder, as off every other wall."""
+    if not g.girder:
+        return np.ones(len(x), bool)
+    near = gap * (1 - 1e-9)
+    inside = ((x > g.girder_x - near) & (x < g.girder_x + g.girder_width + near)
+              & (y > g.girder_bottom - near) & (y < g.girder_bottom + g.girder_depth + near))
+    return ~inside
 
 
 def tank(case):
@@ -41,15 +63,39 @@ def tank(case):
         Segment((0.0, 0.0), (length, 0.0), "walls"),
         Segment((length, 0.0), (length, top), "walls"),
     ]
-    # a block that fills the tank keeps one spacing off the right wall too
-    right = min(g.water_length, length - dx)
-    x, y = water_block(0.0, right, 0.0, g.water_height, dx)
+    if g.girder:
+        segments += girder_segments(g)
+    gap = case.water_gap
+    x, y = water_block(0.0, g.water_length, 0.0, g.water_height, dx, gap, x_wall=length)
+    keep = clear_of_girder(g, x, y, gap)
     margin = 2.0 * case.smoothing_length * (1.0 + case.sph.ghost_kappa)
     box = (-margin, length + margin, -margin, top + margin)
+    return Geometry(segments, x[keep], y[keep], box, float(y.max()) + 0.5 * dx)
+
+
+def flume(case):
+    """The paper's flume: reservoir behind a lifting gate at x = 0, dry bed to an open end, a box girder.
+
+    Water leaving past the open end at x = flume_length leaves the computation and is counted.
+    """
+    g = case.geometry
+    dx = case.sph.spacing
+    back = -g.tank_length
+    segments = [
+        Segment((back, g.tank_wall_height), (back, 0.0), "walls"),
+        Segment((back, 0.0), (0.0, 0.0), "walls"),
+        Segment((0.0, 0.0), (0.0, g.gate_height), "gate", (0.0, g.gate_speed), g.gate_removal_height),
+        Segment((0.0, 0.0), (g.flume_length, 0.0), "walls"),
+    ]
+    if g.girder:
+        segments += girder_segments(g)
+    x, y = water_block(back, 0.0, 0.0, g.water_height, dx, case.water_gap, x_wall=0.0)
+    margin = 2.0 * case.smoothing_length * (1.0 + case.sph.ghost_kappa)
+    box = (back - margin, g.flume_length, -margin, max(g.tank_wall_height, g.gate_removal_height) + margin)
     return Geometry(segments, x, y, box, float(y.max()) + 0.5 * dx)
 
 
-BUILDERS = {"tank": tank}
+BUILDERS = {"tank": tank, "flume": flume}
 
 
 def build(case):

@@ -155,27 +155,24 @@ def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, c
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def shepard_interpolate(px, py, x, y, m, rho, kind, values, h, cell_of_point, cell_start, order, ncx, ncy):
-    """Shepard-normalised SPH interpolation of `values` (rows = particles) at points, over water only.
-
-    Returns (interpolated values, kernel sum); a point with no water in reach gets NaN.
-    """
+def kernel_sums(px, py, x, y, m, rho, kind, values, n_sources, h, cell_of_point, cell_start, order, ncx, ncy):
+    """Kernel-weighted sums of `values` (rows = particles) at points, over the water among the first
+    n_sources rows: sum_j V_j W(x - x_j) values_j and sum_j V_j W(x - x_j), for Shepard interpolation
+    once summed over ranks."""
     norm = kernel_norm(h, 2)
     reach2 = 4.0 * h * h
     n_points = px.shape[0]
     n_values = values.shape[1]
-    out = np.empty((n_points, n_values))
+    sums = np.zeros((n_points, n_values))
     weight = np.zeros(n_points)
     for q in numba.prange(n_points):
-        acc = np.zeros(n_values)
-        wsum = 0.0
         c = cell_of_point[q]
         cy = c // ncx
         for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
             start, end = row_range(c, row, ncx, cell_start)
             for k in range(start, end):
                 j = order[k]
-                if kind[j] != FLUID:
+                if j >= n_sources or kind[j] != FLUID:
                     continue
                 dx = px[q] - x[j]
                 dy = py[q] - y[j]
@@ -183,10 +180,7 @@ def shepard_interpolate(px, py, x, y, m, rho, kind, values, h, cell_of_point, ce
                 if r2 >= reach2:
                     continue
                 w = kernel_w(math.sqrt(r2), h, norm) * m[j] / rho[j]
-                wsum += w
+                weight[q] += w
                 for v in range(n_values):
-                    acc[v] += w * values[j, v]
-        weight[q] = wsum
-        for v in range(n_values):
-            out[q, v] = acc[v] / wsum if wsum > 0.0 else np.nan
-    return out, weight
+                    sums[q, v] += w * values[j, v]
+    return sums, weight

@@ -6,6 +6,8 @@ import platform
 import time as wallclock
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 
 
@@ -63,6 +65,51 @@ class DiagnosticsCSV(Plugin):
         if self.file:
             self.writer.writerow([f"{sim.time:.9g}", sim.step_count, f"{self.last_dt:.6g}"]
                                  + [f"{d[c]:.10g}" if isinstance(d[c], float) else d[c] for c in self.columns[3:]])
+            self.file.flush()
+
+    def finalise(self, sim, status):
+        if self.file:
+            self.file.close()
+
+
+class BodyForces(Plugin):
+    """forces.csv: drag Fx (+ downstream), lift Fy (+ up) and moment Mz about the body's centroid.
+
+    Per metre of span (N/m, N m/m) and, for Fx and Fy, in newtons for the model span; the trailing
+    moving average over `window` seconds (the paper plots 0.1 s averages); and a second, independent
+    estimate from the SPH-interpolated pressure integrated over the body's outline (suffix _p).
+    """
+
+    columns = ["t", "Fx", "Fy", "Mz", "Fx_N", "Fy_N", "Fx_avg", "Fy_avg", "Mz_avg", "Fx_p", "Fy_p", "Mz_p"]
+    units = ["s", "N/m", "N/m", "N m/m", "N", "N", "N/m", "N/m", "N m/m", "N/m", "N/m", "N m/m"]
+
+    def __init__(self, out_dir, body, interval, window, span):
+        super().__init__()
+        self.path = Path(out_dir) / "forces.csv"
+        self.body = body
+        self.interval = interval
+        self.samples = max(1, int(round(window / interval)))
+        self.span = span
+        self.history = []
+        self.file = None
+
+    def start(self, sim):
+        self.index = sim.walls.bodies.index(self.body)
+        if sim.domain.rank == 0:
+            self.file = open(self.path, "w", newline="")
+            self.writer = csv.writer(self.file)
+            self.writer.writerow([f"{c} [{u}]" for c, u in zip(self.columns, self.units)])
+        super().start(sim)
+
+    def write(self, sim):
+        fx, fy, mz = sim.body_forces()[self.index]
+        pressure = sim.pressure_force(self.body)
+        self.history.append((fx, fy, mz))
+        recent = np.mean(self.history[-self.samples:], axis=0)
+        del self.history[: -self.samples]
+        if self.file:
+            row = [sim.time, fx, fy, mz, fx * self.span, fy * self.span, *recent, *pressure]
+            self.writer.writerow([f"{v:.9g}" for v in row])
             self.file.flush()
 
     def finalise(self, sim, status):

@@ -11,7 +11,7 @@ from . import geometry
 from .domain import Domain
 from .formulas import sound_speed, tait_coefficient, tait_density, tait_pressure
 from .integrator import drift, kick
-from .interactions import pass_one, pass_two, shepard_interpolate
+from .interactions import kernel_sums, pass_one, pass_two
 from .neighbours import CellGrid, cell_index
 from .particles import FLUID, GHOST, WALL, ParticleSet
 from .walls import Walls, count_ghosts, fill_ghosts, mirror_strain
@@ -38,7 +38,7 @@ def max_sound_speed(n, kind, rho, rho0, b, gamma):
 
 
 @numba.njit(cache=True)
-def owned_cells(n, x, y, x_min, y_min, cell, ncx, ncy):
+def cells_of(n, x, y, x_min, y_min, cell, ncx, ncy):
     keys = np.empty(n, np.int64)
     for i in range(n):
         keys[i] = cell_index(x[i], y[i], x_min, y_min, cell, ncx, ncy)
@@ -56,6 +56,7 @@ class Simulation:
         self.domain = Domain(comm, self.box[0], self.box[1], 2.0 * case.smoothing_length + 0.25 * case.sph.spacing,
                              case.parallel.cuts)
         self.walls = Walls(geo.segments, case.sph.spacing)
+        self.virtual_limits = self.walls.virtual_particle_limits()
         self.h = case.smoothing_length
         self.rho0 = case.fluid.rho0
         self.gamma = case.fluid.gamma
@@ -85,7 +86,7 @@ class Simulation:
         everything = ParticleSet(n_water)
         everything.add_owned(x=geo.water_x, y=geo.water_y, rho=tait_density(pressure, self.rho0, self.b_eos, self.gamma),
                              p=pressure, m=np.full(n_water, self.rho0 * dx * dx), kind=FLUID, gid=np.arange(n_water))
-        points, bodies, velocities = self.walls.virtual_particles()
+        points, bodies, velocities = self.walls.virtual_particles(case.virtual_inset)
         everything.add_owned(x=points[:, 0], y=points[:, 1], vx=velocities[:, 0], vy=velocities[:, 1],
                              rho=self.rho0, m=self.rho0 * dx * dx, kind=WALL, body=bodies,
                              gid=n_water + np.arange(len(points)))
@@ -97,7 +98,8 @@ class Simulation:
         self.n_water_initial = n_water
         self.n_particles_initial = everything.n_owned
         self.gid_checksum_initial = float(np.sum(everything.owned("gid"), dtype=np.float64))
-        self.lost_gid_sum = 0.0
+        self.n_removed = 0
+        self.removed_gid_sum = 0.0
         self.domain.balance_cuts(x, everything.owned("kind"))
         everything.keep_owned(self.domain.owner(x) == self.domain.rank)
         self.particles = everything
@@ -155,9 +157,9 @@ class Simulation:
         """Mirror every water particle (owned and halo) within kappa h of a wall line across that line."""
         P = self.particles
         n_src = P.n_owned + P.n_halo
-        start, tangent, normal, length, velocity, body, corners = self.walls.kernel_arrays(self.case.mirror_offset)
+        start, tangent, normal, extent, velocity, body, corners = self.walls.kernel_arrays()
         reach = self.case.sph.ghost_kappa * self.h
-        counts = count_ghosts(P.x, P.y, P.kind, n_src, FLUID, start, tangent, normal, length, corners, reach)
+        counts = count_ghosts(P.x, P.y, P.kind, n_src, FLUID, start, tangent, normal, extent, corners, reach)
         offsets = np.zeros(n_src, np.int64)
         np.cumsum(counts[:-1], out=offsets[1:])
         n_ghost = int(counts.sum())
@@ -165,7 +167,7 @@ class Simulation:
         self.ghost_parent = self.buffer("ghost_parent", n_src + n_ghost, np.int64)
         self.ghost_reflection = self.buffer("ghost_reflection", n_src + n_ghost, shape=(4,))
         fill_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, offsets, n_src, FLUID, GHOST,
-                    start, tangent, normal, length, velocity, body, corners, reach, self.ghost_parent,
+                    start, tangent, normal, extent, velocity, body, corners, reach, self.ghost_parent,
                     self.ghost_reflection)
         P.n_ghost = n_ghost
 
@@ -176,10 +178,13 @@ class Simulation:
         x_min, x_max, y_min, y_max = self.box
         x, y = P.owned("x"), P.owned("y")
         outside = ((x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)) & P.fluid_mask()
+        risen = (P.owned("kind") == WALL) & (y > self.virtual_limits[P.owned("body")])
+        if np.any(risen):
+            self.forget(risen)
+            outside = outside[~risen]
         if np.any(outside):
             self.n_lost += int(np.count_nonzero(outside))
-            self.lost_gid_sum += float(np.sum(P.owned("gid")[outside], dtype=np.float64))
-            P.keep_owned(~outside)
+            self.forget(outside)
         parallel = self.case.parallel
         if parallel.rebalance_interval and self.step_count % parallel.rebalance_interval == 0:
             with self.phase("rebalance"):
@@ -187,12 +192,19 @@ class Simulation:
         with self.phase("migration"):
             self.domain.migrate(P)
             if parallel.check_interval and self.step_count % parallel.check_interval == 0:
-                lost, lost_gids = self.domain.sum([self.n_lost, self.lost_gid_sum])
-                self.domain.check_particles(P.owned("gid"), self.n_particles_initial - int(lost),
-                                            self.gid_checksum_initial - lost_gids, self.step_count)
+                removed, removed_gids = self.domain.sum([self.n_removed, self.removed_gid_sum])
+                self.domain.check_particles(P.owned("gid"), self.n_particles_initial - int(removed),
+                                            self.gid_checksum_initial - removed_gids, self.step_count)
         with self.phase("sort by cell"):
             P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned))
         P.n_halo = P.n_ghost = 0
+
+    def forget(self, leaving):
+        """Remove the owned rows where `leaving` is true, keeping count for the id checksum."""
+        P = self.particles
+        self.n_removed += int(np.count_nonzero(leaving))
+        self.removed_gid_sum += float(np.sum(P.owned("gid")[leaving], dtype=np.float64))
+        P.keep_owned(~leaving)
 
     def step(self, dt):
         """Advance by dt with kick-drift-kick (see parsph.integrator)."""
@@ -295,13 +307,42 @@ class Simulation:
         return self.domain.sum(total.ravel()).reshape(total.shape)
 
     def interpolate(self, px, py, names):
-        """Shepard-normalised SPH interpolation of owned fields at points; NaN where no water is in reach."""
+        """Shepard-normalised SPH interpolation of water fields at points, over all ranks' water.
+
+        A point with no water within the kernel's reach gets NaN.
+        """
         P = self.particles
         g = self.grid
         px = np.ascontiguousarray(px, float)
         py = np.ascontiguousarray(py, float)
-        cells = owned_cells(len(px), px, py, g.x_min, g.y_min, g.cell, g.ncx, g.ncy)
+        cells = cells_of(len(px), px, py, g.x_min, g.y_min, g.cell, g.ncx, g.ncy)
         values = np.stack([getattr(P, name)[: P.n_total] for name in names], axis=1)
-        out, _ = shepard_interpolate(px, py, P.x, P.y, P.m, P.rho, P.kind, values, self.h, cells,
-                                     g.cell_start, g.order, g.ncx, g.ncy)
-        return out
+        sums, weight = kernel_sums(px, py, P.x, P.y, P.m, P.rho, P.kind, values, P.n_owned, self.h, cells,
+                                   g.cell_start, g.order, g.ncx, g.ncy)
+        total = self.domain.sum(np.concatenate([sums.ravel(), weight]))
+        sums = total[: sums.size].reshape(sums.shape)
+        weight = total[sums.size :]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(weight[:, None] > 0.0, sums / weight[:, None], np.nan)
+
+    def pressure_force(self, body):
+        """(Fx, Fy, Mz) on a body from the SPH-interpolated pressure integrated over its outline, -int p n dl.
+
+        Points every half spacing along each segment; a point with no water in reach is dry (p = 0).
+        """
+        w = self.walls
+        b = w.bodies.index(body)
+        start = w.start
+        points, normals, lengths = [], [], []
+        for s in np.flatnonzero(w.body == b):
+            n = max(1, int(np.ceil(w.length[s] / (0.5 * self.case.sph.spacing))))
+            t = (np.arange(n) + 0.5) / n * w.length[s]
+            points.append(start[s] + t[:, None] * w.tangent[s])
+            normals.append(np.repeat(w.normal[s][None, :], n, axis=0))
+            lengths.append(np.full(n, w.length[s] / n))
+        points, normals, lengths = np.concatenate(points), np.concatenate(normals), np.concatenate(lengths)
+        pressure = np.nan_to_num(self.interpolate(points[:, 0], points[:, 1], ["p"])[:, 0])
+        force = -(pressure * lengths)[:, None] * normals
+        arm = points - w.body_centres[b]
+        return np.array([force[:, 0].sum(), force[:, 1].sum(),
+                         np.sum(arm[:, 0] * force[:, 1] - arm[:, 1] * force[:, 0])])

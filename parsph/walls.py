@@ -10,17 +10,30 @@ class Segment:
     """A straight wall line from `start` to `end`; water lies on its left (normal = tangent turned +90 deg).
 
     The segment translates rigidly with `velocity` (the gate), and belongs to the named `body`, the unit
-    over which wall forces are summed.
+    over which wall forces are summed. Its virtual particles leave the computation above `remove_above`,
+    and the segment itself once its lower end is above it.
     """
 
     start: tuple
     end: tuple
     body: str = "walls"
     velocity: tuple = (0.0, 0.0)
+    remove_above: float = np.inf
 
 
 class Walls:
-    """All wall segments of a case as arrays for the kernels, with their bodies and concave corners."""
+    """All wall segments of a case as arrays for the kernels, with their bodies and corners.
+
+    Corner rule. Ghosts are ordinary neighbours of every water particle, so what matters is that the
+    wall's far side near the water is filled with mirror images exactly once. Where two segments meet with
+    the water inside the angle (concave: the tank floor and a wall), the quadrant behind both is reached
+    by neither face's images, so a particle in reach of both gets a third ghost mirrored across both
+    lines. Where they meet with the water outside (convex: the girder's corners), the two faces' images
+    overlap in the body's corner; each face keeps only the images that lie closer to its own line than
+    to the other face's (on its side of the bisector; a tie goes to the lower segment index), and no
+    corner image is added, since a point image of the water beyond the corner would land in the same
+    region a third time.
+    """
 
     def __init__(self, segments, spacing):
         self.segments = list(segments)
@@ -38,7 +51,8 @@ class Walls:
             raise ValueError("a wall segment has zero length")
         self.tangent = tangent / self.length[:, None]
         self.normal = np.stack([-self.tangent[:, 1], self.tangent[:, 0]], axis=1)
-        self.corners = self._concave_corners()
+        self.remove_above = np.array([s.remove_above for s in self.segments], float)
+        self.corners = self._corners()
         self.body_centres = self._body_centres()
         self.time = 0.0
 
@@ -58,27 +72,48 @@ class Walls:
             centres[b] = np.average(mid[on], axis=0, weights=self.length[on])
         return centres
 
-    def _concave_corners(self):
-        """Pairs of segments sharing an end point with the water inside the angle (e.g. floor and tank wall)."""
-        pairs = []
+    def _corners(self):
+        """Rows (a, b, convex, a_shared_at_end, b_shared_at_end) for segments that share an end point."""
+        rows = []
         tol = 1e-9 * max(1.0, float(np.max(np.abs(np.concatenate([self.start0, self.end0])))))
         for a in range(len(self.segments)):
             for b in range(a + 1, len(self.segments)):
-                for pa, oa in ((self.start0[a], self.end0[a]), (self.end0[a], self.start0[a])):
-                    for pb, ob in ((self.start0[b], self.end0[b]), (self.end0[b], self.start0[b])):
-                        if np.all(np.abs(pa - pb) < tol):
-                            if np.dot(ob - pb, self.normal[a]) > tol and np.dot(oa - pa, self.normal[b]) > tol:
-                                pairs.append((a, b))
-        return np.array(pairs, np.int64).reshape(-1, 2)
+                for a_end, (pa, oa) in enumerate(((self.start0[a], self.end0[a]), (self.end0[a], self.start0[a]))):
+                    for b_end, (pb, ob) in enumerate(((self.start0[b], self.end0[b]), (self.end0[b], self.start0[b]))):
+                        if not np.all(np.abs(pa - pb) < tol):
+                            continue
+                        b_side = np.dot(ob - pb, self.normal[a])
+                        a_side = np.dot(oa - pa, self.normal[b])
+                        if b_side > tol and a_side > tol:
+                            rows.append((a, b, 0, a_end, b_end))
+                        elif b_side < -tol and a_side < -tol:
+                            rows.append((a, b, 1, a_end, b_end))
+        return np.array(rows, np.int64).reshape(-1, 5)
 
-    def virtual_particles(self):
-        """Virtual particles at the wall spacing along every segment, each shared end point placed once."""
+    def active(self):
+        """Segments still in the computation: a rising gate leaves once its lower end passes remove_above."""
+        start = self.start
+        end = self.end0 + self.velocity * self.time
+        return np.minimum(start[:, 1], end[:, 1]) < self.remove_above
+
+    def virtual_particles(self, inset=0.0):
+        """Virtual particles at the wall spacing along every segment, each shared end point placed once.
+
+        With an `inset`, the particles sit that far behind the surface, inside the solid, on the segment
+        moved inward, which is shortened at convex corners and lengthened at concave ones so that the
+        moved segments still meet.
+        """
+        ends = np.zeros((len(self.segments), 2))  # how far each end moves outward along the segment
+        for a, b, convex, a_end, b_end in self.corners:
+            ends[a, a_end] = ends[b, b_end] = -inset if convex else inset
         points, bodies, velocities = [], [], []
         seen = set()
-        for s, seg in enumerate(self.segments):
-            n_gaps = max(1, int(round(self.length[s] / self.spacing)))
+        for s in range(len(self.segments)):
+            first = self.start0[s] - ends[s, 0] * self.tangent[s] - inset * self.normal[s]
+            last = self.end0[s] + ends[s, 1] * self.tangent[s] - inset * self.normal[s]
+            n_gaps = max(1, int(round(np.hypot(*(last - first)) / self.spacing)))
             for k in range(n_gaps + 1):
-                point = self.start0[s] + (self.end0[s] - self.start0[s]) * (k / n_gaps)
+                point = first + (last - first) * (k / n_gaps)
                 key = (round(point[0] / self.spacing * 1e3), round(point[1] / self.spacing * 1e3), self.body[s])
                 if key in seen:
                     continue
@@ -89,13 +124,33 @@ class Walls:
         points = np.array(points, float).reshape(-1, 2)
         return points, np.array(bodies, np.int16), np.array(velocities, float).reshape(-1, 2)
 
-    def kernel_arrays(self, mirror_offset=0.0):
-        """(start, tangent, normal, length, velocity, body, corners) at the current time, for the kernels.
+    def kernel_arrays(self):
+        """(start, tangent, normal, extent, velocity, body, corners) now, for the kernels.
 
-        `start` is moved `mirror_offset` along the normal into the water: the line ghosts are mirrored across.
+        `extent[s]` is the range [0, length] of the foot's position along the tangent from `start[s]` over
+        which the segment mirrors; a segment that has left gets an empty range. A corner counts while both
+        its segments are active and still meet (the gate's lower end leaves the tank floor as it rises).
         """
-        return (np.ascontiguousarray(self.start + mirror_offset * self.normal), self.tangent, self.normal,
-                self.length, self.velocity, self.body, self.corners)
+        start = self.start
+        end = self.end0 + self.velocity * self.time
+        active = self.active()
+        extent = np.stack([np.zeros(len(self.segments)), self.length], axis=1)
+        extent[~active] = (1.0, -1.0)
+        keep = []
+        for a, b, convex, a_end, b_end in self.corners:
+            pa = end[a] if a_end else start[a]
+            pb = end[b] if b_end else start[b]
+            if active[a] and active[b] and np.all(np.abs(pa - pb) < 1e-9 * max(1.0, float(np.abs(pa).max()))):
+                keep.append((a, b, convex, a_end, b_end))
+        return (np.ascontiguousarray(start), self.tangent, self.normal, extent, self.velocity, self.body,
+                np.array(keep, np.int64).reshape(-1, 5))
+
+    def virtual_particle_limits(self):
+        """Height above which each body's virtual particles leave the computation."""
+        limits = np.full(len(self.bodies), np.inf)
+        for b in range(len(self.bodies)):
+            limits[b] = self.remove_above[self.body == b].min()
+        return limits
 
 
 @numba.njit(inline="always", cache=True)
@@ -109,18 +164,52 @@ def _mirror(px, py, pvx, pvy, s, start, normal, velocity):
 
 
 @numba.njit(inline="always", cache=True)
-def _in_reach(px, py, s, start, tangent, normal, length, reach):
+def _in_reach(px, py, s, start, tangent, normal, extent, reach):
     """True when the point lies on the water side of segment s, closer than reach, its foot on the segment."""
     rx = px - start[s, 0]
     ry = py - start[s, 1]
     d = rx * normal[s, 0] + ry * normal[s, 1]
     t = rx * tangent[s, 0] + ry * tangent[s, 1]
-    return d > 0.0 and d < reach and t >= 0.0 and t <= length[s]
+    return d > 0.0 and d < reach and t >= extent[s, 0] and t <= extent[s, 1]
+
+
+@numba.njit(inline="always", cache=True)
+def _concave_applies(px, py, k, corners, start, tangent, normal, extent, reach):
+    """Whether concave corner k gives the particle its double-mirror ghost (in reach of both segments)."""
+    return (corners[k, 2] == 0
+            and _in_reach(px, py, corners[k, 0], start, tangent, normal, extent, reach)
+            and _in_reach(px, py, corners[k, 1], start, tangent, normal, extent, reach))
+
+
+@numba.njit(inline="always", cache=True)
+def _face_image_kept(px, py, s, corners, start, normal, tie):
+    """Whether segment s's image of the particle lies on s's side of the bisector of its convex corners.
+
+    Distances within `tie` of each other count as equal, so that lattice points on the bisector are
+    decided by the segment index and not by round-off.
+    """
+    d_own = (px - start[s, 0]) * normal[s, 0] + (py - start[s, 1]) * normal[s, 1]
+    gx = px - 2.0 * d_own * normal[s, 0]
+    gy = py - 2.0 * d_own * normal[s, 1]
+    for k in range(corners.shape[0]):
+        if corners[k, 2] != 1 or (corners[k, 0] != s and corners[k, 1] != s):
+            continue
+        other = corners[k, 1] if corners[k, 0] == s else corners[k, 0]
+        d_other = -((gx - start[other, 0]) * normal[other, 0] + (gy - start[other, 1]) * normal[other, 1])
+        if d_other < d_own - tie or (abs(d_other - d_own) <= tie and s > other):
+            return False
+    return True
+
+
+@numba.njit(inline="always", cache=True)
+def _mirrors(px, py, s, corners, start, tangent, normal, extent, reach):
+    return (_in_reach(px, py, s, start, tangent, normal, extent, reach)
+            and _face_image_kept(px, py, s, corners, start, normal, 1e-9 * reach))
 
 
 @numba.njit(parallel=True, cache=True)
-def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, length, corners, reach):
-    """Ghosts per source particle: one per segment in reach, plus one per concave corner with both in reach."""
+def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, extent, corners, reach):
+    """Ghosts per source particle: one per segment that mirrors it, one per concave corner in reach."""
     counts = np.zeros(n_src, np.int64)
     n_seg = start.shape[0]
     for i in numba.prange(n_src):
@@ -128,19 +217,25 @@ def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, length, 
             continue
         c = 0
         for s in range(n_seg):
-            if _in_reach(x[i], y[i], s, start, tangent, normal, length, reach):
+            if _mirrors(x[i], y[i], s, corners, start, tangent, normal, extent, reach):
                 c += 1
         for k in range(corners.shape[0]):
-            if (_in_reach(x[i], y[i], corners[k, 0], start, tangent, normal, length, reach)
-                    and _in_reach(x[i], y[i], corners[k, 1], start, tangent, normal, length, reach)):
+            if _concave_applies(x[i], y[i], k, corners, start, tangent, normal, extent, reach):
                 c += 1
         counts[i] = c
     return counts
 
 
+@numba.njit(inline="always", cache=True)
+def _reflection(nx, ny):
+    """Row-major entries of the reflection I - 2 n n^T."""
+    return 1.0 - 2.0 * nx * nx, -2.0 * nx * ny, -2.0 * nx * ny, 1.0 - 2.0 * ny * ny
+
+
 @numba.njit(parallel=True, cache=True)
 def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, offsets, n_src, fluid_kind, ghost_kind,
-                start, tangent, normal, length, velocity, seg_body, corners, reach, parent, reflection):
+                start, tangent, normal, extent, velocity, seg_body, corners, reach, parent,
+                reflection):
     """Write the ghost rows at n_src + offsets[i]: mirrored position and velocity, the parent's other fields.
 
     `reflection[g]` holds the 2x2 reflection (row-major) that maps the parent's vectors to the ghost's, so
@@ -152,37 +247,30 @@ def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, offsets, n_src, fluid_kind,
             continue
         g = n_src + offsets[i]
         for s in range(n_seg):
-            if _in_reach(x[i], y[i], s, start, tangent, normal, length, reach):
+            if _mirrors(x[i], y[i], s, corners, start, tangent, normal, extent, reach):
                 gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], s, start, normal, velocity)
-                nx = normal[s, 0]
-                ny = normal[s, 1]
                 _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[s], x, y, vx, vy, rho, p, m, kind, body,
                              ghost_kind, parent)
-                reflection[g, 0] = 1.0 - 2.0 * nx * nx
-                reflection[g, 1] = -2.0 * nx * ny
-                reflection[g, 2] = -2.0 * nx * ny
-                reflection[g, 3] = 1.0 - 2.0 * ny * ny
-                g += 1
-        for k in range(corners.shape[0]):
-            a = corners[k, 0]
-            b = corners[k, 1]
-            if (_in_reach(x[i], y[i], a, start, tangent, normal, length, reach)
-                    and _in_reach(x[i], y[i], b, start, tangent, normal, length, reach)):
-                gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], a, start, normal, velocity)
-                gx, gy, gvx, gvy = _mirror(gx, gy, gvx, gvy, b, start, normal, velocity)
-                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[a], x, y, vx, vy, rho, p, m, kind, body,
-                             ghost_kind, parent)
-                ax, ay = normal[a, 0], normal[a, 1]
-                bx, by = normal[b, 0], normal[b, 1]
-                # R = R_b R_a with R_s = I - 2 n_s n_s^T
-                r00 = (1 - 2 * bx * bx) * (1 - 2 * ax * ax) + (-2 * bx * by) * (-2 * ax * ay)
-                r01 = (1 - 2 * bx * bx) * (-2 * ax * ay) + (-2 * bx * by) * (1 - 2 * ay * ay)
-                r10 = (-2 * bx * by) * (1 - 2 * ax * ax) + (1 - 2 * by * by) * (-2 * ax * ay)
-                r11 = (-2 * bx * by) * (-2 * ax * ay) + (1 - 2 * by * by) * (1 - 2 * ay * ay)
+                r00, r01, r10, r11 = _reflection(normal[s, 0], normal[s, 1])
                 reflection[g, 0] = r00
                 reflection[g, 1] = r01
                 reflection[g, 2] = r10
                 reflection[g, 3] = r11
+                g += 1
+        for k in range(corners.shape[0]):
+            if _concave_applies(x[i], y[i], k, corners, start, tangent, normal, extent, reach):
+                a = corners[k, 0]
+                b = corners[k, 1]
+                gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], a, start, normal, velocity)
+                gx, gy, gvx, gvy = _mirror(gx, gy, gvx, gvy, b, start, normal, velocity)
+                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[a], x, y, vx, vy, rho, p, m, kind, body,
+                             ghost_kind, parent)
+                a00, a01, a10, a11 = _reflection(normal[a, 0], normal[a, 1])
+                b00, b01, b10, b11 = _reflection(normal[b, 0], normal[b, 1])
+                reflection[g, 0] = b00 * a00 + b01 * a10
+                reflection[g, 1] = b00 * a01 + b01 * a11
+                reflection[g, 2] = b10 * a00 + b11 * a10
+                reflection[g, 3] = b10 * a01 + b11 * a11
                 g += 1
 
 

@@ -34,12 +34,12 @@ class FrontRecorder(Plugin):
         self.rows.append((sim.time, sim.global_diagnostics()["front_x"]))
 
 
-def hydrostatic(mirror, spacing):
-    case = load_case(HERE / "hydrostatic_tank.toml", [f'sph.ghost_mirror="{mirror}"', f"sph.spacing={spacing}",
+def hydrostatic(layout, spacing):
+    case = load_case(HERE / "hydrostatic_tank.toml", [f'sph.wall_layout="{layout}"', f"sph.spacing={spacing}",
                                                       "output.progress=false"])
     sim = Simulation(case, MPI.COMM_SELF)
     sim.run()
-    surface = case.geometry.water_height + 0.5 * spacing
+    surface = case.geometry.water_height + (0.5 * spacing if layout == "paper" else 0.0)
     y = np.linspace(2 * spacing, surface - 2 * spacing, 40)
     p = sim.interpolate(np.full_like(y, 0.5 * case.geometry.length), y, ["p"])[:, 0]
     exact = case.fluid.rho0 * G * (surface - y)
@@ -48,9 +48,9 @@ def hydrostatic(mirror, spacing):
     return y, p, exact, -fy / weight
 
 
-def dam_break(columns, h_over_dx, mirror):
+def dam_break(columns, h_over_dx, layout):
     case = load_case(HERE / "dam_break_martin_moyce.toml", [f"sph.spacing={A / columns}", f"sph.h_over_dx={h_over_dx}",
-                                                            f'sph.ghost_mirror="{mirror}"', "output.progress=false"])
+                                                            f'sph.wall_layout="{layout}"', "output.progress=false"])
     recorder = FrontRecorder(0.001)
     Simulation(case, MPI.COMM_SELF, [recorder]).run()
     t, x = np.array(recorder.rows).T
@@ -62,20 +62,20 @@ def main():
     parser.add_argument("--out", default="runs/validation")
     parser.add_argument("--columns", type=int, nargs="+", default=[20, 40, 80])
     parser.add_argument("--h-over-dx", type=float, default=1.0)
-    parser.add_argument("--mirror", default="wall_line")
+    parser.add_argument("--layout", default="paper", help="[sph] wall_layout of the dam breaks")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
     fig, ax = plt.subplots(figsize=(5, 4))
     print("hydrostatic tank, 0.1 m of water, after 0.5 s")
-    for mirror, spacing in (("wall_line", 0.005), ("half_spacing", 0.005), ("half_spacing", 0.0025)):
-        y, p, exact, load = hydrostatic(mirror, spacing)
+    for layout, spacing in (("paper", 0.005), ("surface_fitted", 0.005), ("surface_fitted", 0.0025)):
+        y, p, exact, load = hydrostatic(layout, spacing)
         error = np.abs(p / exact - 1)
         mid = np.argmin(np.abs(y - 0.5 * y.max()))
-        print(f"  mirror {mirror:12s} dx {spacing:.4f}: pressure error mid-depth {100 * error[mid]:.2f} %, "
+        print(f"  layout {layout:14s} dx {spacing:.4f}: pressure error mid-depth {100 * error[mid]:.2f} %, "
               f"near bed {100 * error[0]:.2f} %, max {100 * error.max():.2f} %; floor load / weight {load:.4f}")
-        ax.plot(p, y, label=f"{mirror}, dx = {spacing * 1e3:g} mm")
+        ax.plot(p, y, label=f"{layout}, dx = {spacing * 1e3:g} mm")
     ax.plot(exact, y, "k--", label=r"$\rho g (H - y)$")
     ax.set_xlabel("pressure [Pa]")
     ax.set_ylabel("y [m]")
@@ -91,9 +91,9 @@ def main():
     ax.plot(t_ref, z_ref, "ko", label="Martin & Moyce (1952) Table 2")
     ax.plot(t_ref, 1 + 2 * t_ref, "k:", label="Ritter, Z = 1 + 2T")
     previous = None
-    print(f"dam break, Martin & Moyce n^2 = 2, h/dx = {args.h_over_dx}, mirror {args.mirror}")
+    print(f"dam break, Martin & Moyce n^2 = 2, h/dx = {args.h_over_dx}, wall layout {args.layout}")
     for columns in args.columns:
-        t, z = dam_break(columns, args.h_over_dx, args.mirror)
+        t, z = dam_break(columns, args.h_over_dx, args.layout)
         error = np.interp(t_ref[window], t, z) / z_ref[window] - 1
         line = (f"  a/dx = {columns:3d}: front error over 1 <= T <= 3: max {100 * np.max(np.abs(error)):.1f} %, "
                 f"mean {100 * np.mean(error):+.1f} %")

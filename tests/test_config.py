@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from parsph.config import SCHEMA, CaseError, load_case
+from parsph.config import GEOMETRY, SCHEMA, CaseError, load_case
 
 GOOD = """
 [case]
@@ -37,7 +37,8 @@ def test_defaults_are_resolved(tmp_path):
     assert case.fluid.gamma == 7.0 and case.time.courant == 0.2 and case.sph.h_over_dx == 1.0
     assert case.repulsion_strength == pytest.approx(5 * 9.81 * 0.1)
     resolved = case.as_dict()
-    assert set(resolved) == set(SCHEMA) and all(set(resolved[s]) == set(SCHEMA[s]) for s in SCHEMA)
+    assert set(resolved) == set(SCHEMA) | {"geometry"} and all(set(resolved[s]) == set(SCHEMA[s]) for s in SCHEMA)
+    assert set(resolved["geometry"]) == set(GEOMETRY["tank"])
 
 
 @pytest.mark.parametrize("edit, words", [

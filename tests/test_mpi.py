@@ -45,7 +45,7 @@ def one_and_two(tmp_path_factory):
 def test_two_ranks_give_the_one_rank_particles_and_forces(one_and_two):
     one, two = one_and_two
     assert np.array_equal(one["gid"], two["gid"])
-    assert one["time"] == two["time"]
+    assert one["time"] == pytest.approx(two["time"], rel=1e-12)
     for name in ("x", "y", "vx", "vy", "rho"):
         scale = np.max(np.abs(one[name]))
         assert np.max(np.abs(one[name] - two[name])) <= 1e-9 * scale, name

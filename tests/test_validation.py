@@ -39,9 +39,9 @@ def settle_tank(comm, **sph):
 
 
 def test_hydrostatic_tank_pressure_and_wall_load(comm):
-    sim, mass0 = settle_tank(comm, ghost_mirror="half_spacing")
+    sim, mass0 = settle_tank(comm, wall_layout="surface_fitted")
     dx = sim.case.sph.spacing
-    surface = sim.case.geometry.water_height + 0.5 * dx  # the top row's volume ends half a spacing up
+    surface = sim.case.geometry.water_height  # the surface-fitted layout fills exactly to H
     heights = np.array([0.5 * surface, 2 * dx])
     pressure = sim.interpolate(np.full(2, 0.1), heights, ["p"])[:, 0]
     expected = sim.rho0 * G * (surface - heights)
@@ -57,8 +57,8 @@ def test_hydrostatic_tank_pressure_and_wall_load(comm):
     assert fy == pytest.approx(-weight, rel=0.02) and abs(fx) < 1e-3 * weight
 
 
-def test_hydrostatic_tank_with_the_papers_wall_line_mirror_keeps_water_in_and_mass(comm):
-    # the paper's mirror line leaves a one-row gap in the kernel at the wall (README, Validation): the
+def test_hydrostatic_tank_in_the_papers_wall_layout_keeps_water_in_and_mass(comm):
+    # the paper's layout leaves a one-row gap in the kernel at the wall (README, Validation): the
     # column does not settle to 3 % in 0.5 s, but no water may pass a wall and the mass is exact
     sim, mass0 = settle_tank(comm)
     P = sim.particles

@@ -6,12 +6,12 @@ from parsph.particles import FLUID, GHOST
 from parsph.walls import Segment, Walls, count_ghosts, fill_ghosts, mirror_strain
 
 
-def ghosts_of(walls, x, y, vx, vy, reach, offset=0.0):
+def ghosts_of(walls, x, y, vx, vy, reach):
     """Run the ghost kernels on water particles at (x, y) with velocity (vx, vy)."""
     n = len(x)
-    start, tangent, normal, length, velocity, body, corners = walls.kernel_arrays(offset)
+    start, tangent, normal, extent, velocity, body, corners = walls.kernel_arrays()
     kind = np.full(n, FLUID, np.int8)
-    counts = count_ghosts(x, y, kind, n, FLUID, start, tangent, normal, length, corners, reach)
+    counts = count_ghosts(x, y, kind, n, FLUID, start, tangent, normal, extent, corners, reach)
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
     total = n + int(counts.sum())
     arrays = {k: np.zeros(total) for k in ("x", "y", "vx", "vy", "rho", "p", "m")}
@@ -25,7 +25,7 @@ def ghosts_of(walls, x, y, vx, vy, reach, offset=0.0):
     parent = np.zeros(total, np.int64)
     reflection = np.zeros((total, 4))
     fill_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], arrays["m"],
-                kinds, bodies, offsets, n, FLUID, GHOST, start, tangent, normal, length, velocity, body, corners,
+                kinds, bodies, offsets, n, FLUID, GHOST, start, tangent, normal, extent, velocity, body, corners,
                 reach, parent, reflection)
     return arrays, kinds, parent, reflection, counts
 
@@ -71,7 +71,7 @@ def test_no_ghost_beyond_reach_behind_the_wall_or_past_the_segment_end():
 
 def test_concave_corner_gets_the_double_mirror_ghost():
     walls = Walls([Segment((0.0, 0.3), (0.0, 0.0)), Segment((0.0, 0.0), (1.0, 0.0))], 0.01)
-    assert walls.corners.tolist() == [[0, 1]]
+    assert walls.corners.tolist() == [[0, 1, 0, 1, 0]]  # concave; the shared point ends 0 and starts 1
     arrays, kinds, parent, reflection, counts = ghosts_of(walls, np.array([0.006]), np.array([0.008]),
                                                           np.array([0.2]), np.array([-0.1]), 0.02)
     assert counts[0] == 3
@@ -82,10 +82,55 @@ def test_concave_corner_gets_the_double_mirror_ghost():
     assert reflection[corner] == pytest.approx([-1, 0, 0, -1])
 
 
-def test_convex_corner_is_not_taken_for_a_concave_one():
-    # the top-left corner of a box with water outside: its faces meet at a convex corner
-    walls = Walls([Segment((0.0, 0.0), (0.0, 0.1)), Segment((0.0, 0.1), (0.2, 0.1))], 0.01)
-    assert walls.corners.shape == (0, 2)
+def box(x0, y0, x1, y1):
+    """A box with water outside: segments clockwise, so the normals point out of it."""
+    return Walls([Segment((x1, y0), (x0, y0), "girder"), Segment((x0, y0), (x0, y1), "girder"),
+                  Segment((x0, y1), (x1, y1), "girder"), Segment((x1, y1), (x1, y0), "girder")], 0.01)
+
+
+def test_box_girder_has_four_convex_corners():
+    walls = box(1.5, 0.05, 1.6, 0.08)
+    assert walls.corners.shape == (4, 5) and np.all(walls.corners[:, 2] == 1)
+    assert walls.body_centres[0] == pytest.approx([1.55, 0.065])
+
+
+@pytest.mark.parametrize("gap, expected", [(0.01, 5), (0.005, 11)])
+def test_convex_corner_images_fill_the_body_corner_once(gap, expected):
+    # water on a lattice around a box, `gap` off its faces (the paper's layout and the surface-fitted
+    # one): the images in the box's corner must be distinct points, as a continuation of the lattice
+    dx = 0.01
+    walls = box(1.5, 0.05, 1.6, 0.08)
+    gx, gy = np.meshgrid(1.5 - gap + dx * np.arange(-3, 6), 0.05 - gap + dx * np.arange(-3, 4))
+    x, y = gx.ravel(), gy.ravel()
+    near = 0.99 * gap
+    outside = ~((x > 1.5 - near) & (x < 1.6 + near) & (y > 0.05 - near) & (y < 0.08 + near))
+    x, y = x[outside], y[outside]
+    arrays, kinds, *_ = ghosts_of(walls, x, y, np.zeros(len(x)), np.zeros(len(x)), 0.02)
+    images = np.round(np.stack([arrays["x"][len(x):], arrays["y"][len(x):]], axis=1), 9)
+    # counted by hand from the bisector rule (ties to the lower segment index: bottom 0, left 1, top 2)
+    assert len(images) == expected and len(np.unique(images, axis=0)) == len(images)
+    if gap == 0.005:
+        # surface fitted: the images continue the lattice into the body, its corner cell included
+        assert any(np.allclose(p, (1.505, 0.055)) for p in images)
+        on_lattice = np.abs((images - (1.505, 0.055)) / dx - np.round((images - (1.505, 0.055)) / dx))
+        assert np.all(on_lattice < 1e-6)
+
+
+def test_convex_corner_beyond_both_faces_gets_no_image():
+    walls = box(1.5, 0.05, 1.6, 0.08)
+    *_, counts = ghosts_of(walls, np.array([1.495, 1.503, 1.55]), np.array([0.086, 0.086, 0.04]), np.zeros(3),
+                           np.zeros(3), 0.02)
+    assert counts.tolist() == [0, 1, 1]
+
+
+def test_a_rising_gate_leaves_its_corner_with_the_floor_and_then_the_computation():
+    walls = Walls([Segment((-1.0, 0.0), (0.0, 0.0)), Segment((0.0, 0.0), (0.0, 0.5), "gate", (0.0, 1.0), 0.6)], 0.01)
+    assert walls.corners.tolist() == [[0, 1, 0, 1, 0]]
+    assert len(walls.kernel_arrays()[6]) == 1
+    walls.move_to(0.01)
+    assert len(walls.kernel_arrays()[6]) == 0  # the gate's foot is 1 cm up: no corner any more
+    walls.move_to(0.7)
+    assert walls.kernel_arrays()[3][1].tolist() == [1.0, -1.0]  # the gate is above 0.6 m: it has left
 
 
 def test_ghost_strain_tensor_is_mirrored():
@@ -98,11 +143,18 @@ def test_ghost_strain_tensor_is_mirrored():
     assert (sxx[1], sxy[1], syy[1]) == pytest.approx((1.0, -0.7, -2.0))
 
 
-def test_half_spacing_mirror_continues_the_lattice():
-    dx = 0.01
-    walls = Walls([Segment((0.0, 0.0), (1.0, 0.0))], dx)
-    arrays, *_ = ghosts_of(walls, np.array([0.5]), np.array([dx]), np.zeros(1), np.zeros(1), 0.02, offset=dx / 2)
-    assert arrays["y"][1] == pytest.approx(0.0)
+def test_surface_fitted_virtual_particles_sit_half_a_spacing_inside_the_solid():
+    walls = Walls([Segment((0.0, 0.1), (0.0, 0.0)), Segment((0.0, 0.0), (0.3, 0.0))], 0.01)
+    points, *_ = walls.virtual_particles(inset=0.005)
+    on_wall = np.isclose(points[:, 0], -0.005)
+    on_floor = np.isclose(points[:, 1], -0.005)
+    assert np.all(on_wall | on_floor)
+    assert np.isclose(points[on_floor, 0].min(), -0.005)  # the concave corner is closed
+    girder = box(1.5, 0.05, 1.6, 0.08)
+    points, *_ = girder.virtual_particles(inset=0.005)
+    # all inside the inset box, its corners included once
+    assert np.all((points[:, 0] > 1.5) & (points[:, 0] < 1.6) & (points[:, 1] > 0.05) & (points[:, 1] < 0.08))
+    assert len(np.unique(np.round(points, 9), axis=0)) == len(points)
 
 
 def test_virtual_particles_sit_on_the_walls_at_the_spacing_with_shared_corners_once():

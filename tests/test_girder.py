@@ -1,0 +1,113 @@
+"""The girder case: buoyancy of a girder in still water, the lifting gate, and the bore's load history."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from helpers import small_flume, tank_case
+from parsph.particles import WALL
+from parsph.solver import Simulation
+
+G = 9.81
+
+
+def settled_girder_force(comm, water_height, layout):
+    """Mean (Fx, Fy) on a 0.10 x 0.03 m girder, underside 0.05 m up, over 0.4-0.6 s in a closed tank."""
+    case = tank_case(geometry={"length": 0.3, "wall_height": 0.2, "water_length": 0.3, "water_height": water_height,
+                               "girder": True, "girder_x": 0.1, "girder_width": 0.1, "girder_depth": 0.03,
+                               "girder_bottom": 0.05},
+                     sph={"spacing": 0.005, "wall_layout": layout}, time={"end_time": 0.6})
+    sim = Simulation(case, comm)
+    girder = sim.walls.bodies.index("girder")
+    samples = []
+    while sim.time < 0.6:
+        sim.step(sim.next_dt())
+        if sim.time > 0.4:
+            samples.append(sim.body_forces()[girder])
+    return np.mean(samples, axis=0), sim
+
+
+@pytest.mark.parametrize("water_height, submerged", [(0.15, 0.03), (0.065, 0.015)])
+def test_still_water_lift_is_the_buoyancy_of_the_submerged_part(comm, water_height, submerged):
+    # the surface-fitted layout fills the water to the nominal surfaces (README, Validation, for the paper's)
+    (fx, fy, _), sim = settled_girder_force(comm, water_height, "surface_fitted")
+    buoyancy = sim.rho0 * G * 0.10 * submerged
+    assert fy == pytest.approx(buoyancy, rel=0.05)
+    assert abs(fx) < 0.02 * buoyancy
+
+
+def test_gate_rises_at_its_speed_and_its_particles_leave_above_the_removal_height(comm):
+    case = small_flume(sph={"spacing": 0.01}, time={"end_time": 0.12}, parallel={"check_interval": 1})
+    sim = Simulation(case, comm)
+    gate = sim.walls.bodies.index("gate")
+    P = sim.particles
+    on_gate = (P.owned("kind") == WALL) & (P.owned("body") == gate)
+    assert np.allclose(P.owned("x")[on_gate], 0.0) and np.allclose(P.owned("vy")[on_gate], 1.0)
+    top = P.owned("y")[on_gate].max()
+    sim.run()
+    on_gate = (P.owned("kind") == WALL) & (P.owned("body") == gate)
+    y = P.owned("y")[on_gate]
+    assert 0.3 - 0.01 < y.max() < 0.3 + 1e-3  # removed at the start of the step after it passed 0.3 m
+    assert y.min() == pytest.approx(1.0 * sim.time, abs=1e-9)  # rose at 1 m/s
+    assert np.count_nonzero(on_gate) < int(round(top / 0.01)) + 1
+    assert sim.global_diagnostics()["front_x"] > 0.0  # water has passed under the gate
+
+
+@pytest.fixture(scope="module")
+def bore_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bore")
+    case = out / "small_flume.toml"
+    case.write_text("""
+[case]
+name = "small_flume"
+[geometry]
+type = "flume"
+tank_length = 0.4
+tank_wall_height = 0.3
+water_height = 0.15
+flume_length = 1.0
+gate_height = 0.25
+gate_removal_height = 0.3
+girder_x = 0.4
+girder_width = 0.05
+girder_depth = 0.03
+girder_bottom = 0.02
+span = 0.1
+[sph]
+spacing = 0.005
+[time]
+end_time = 0.7
+[output]
+progress = false
+diagnostics_interval = 0.005
+""")
+    done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(case), "--out", str(out / "run")],
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    forces = np.genfromtxt(out / "run" / "forces.csv", delimiter=",", names=True)
+    diagnostics = np.genfromtxt(out / "run" / "diagnostics.csv", delimiter=",", names=True)
+    return forces, diagnostics
+
+
+def test_forces_csv_has_the_load_cell_rate_and_the_papers_columns(bore_run):
+    forces, _ = bore_run
+    names = forces.dtype.names
+    assert names[:6] == ("t_s", "Fx_Nm", "Fy_Nm", "Mz_N_mm", "Fx_N_N", "Fy_N_N")
+    assert np.allclose(np.diff(forces["t_s"]), 0.001, atol=1e-9)
+    assert np.allclose(forces["Fx_N_N"], 0.1 * forces["Fx_Nm"], rtol=1e-6, atol=1e-9)
+    window = forces["Fx_Nm"][-100:]
+    assert forces["Fx_avg_Nm"][-1] == pytest.approx(window.mean(), rel=1e-6, abs=1e-9)
+
+
+def test_drag_peaks_when_the_bore_arrives(bore_run):
+    forces, diagnostics = bore_run
+    arrival = diagnostics["t"][np.argmax(diagnostics["front_x"] >= 0.4)]
+    assert 0.1 < arrival < 0.6
+    t, fx = forces["t_s"], forces["Fx_Nm"]
+    assert np.all(np.abs(fx[t < arrival - 0.01]) < 1e-9)  # no water, no load
+    after = (t > arrival) & (t < arrival + 0.15)
+    assert fx[after].max() > 5.0  # N/m: the bore's front on a 3 cm face, rho u^2 d ~ 1000 * 1.5^2 * 0.03 = 67
+    assert np.mean(fx[after]) > 0.0  # pushed downstream
+    # the pressure-integrated estimate sees the water before contact (README, Known limitations)
+    assert np.all(np.isfinite(forces["Fx_p_Nm"])) and np.max(np.abs(forces["Fx_p_Nm"][after])) > 0.0
