@@ -37,10 +37,11 @@ class Plugin:
 
 
 class DiagnosticsCSV(Plugin):
-    """diagnostics.csv: t, dt, mass, energies, max speed, surge front, water and lost particle counts."""
+    """diagnostics.csv: t, dt, mass, energies, max speed, surge front, water and lost particle counts, and
+    the water particles above the girder's top (overtopping; 0 without a girder)."""
 
     columns = ["t", "step", "dt", "mass", "kinetic_energy", "potential_energy", "max_speed", "front_x",
-               "n_water", "n_lost"]
+               "n_water", "n_lost", "n_over_girder"]
 
     def __init__(self, out_dir, interval):
         super().__init__()

@@ -297,9 +297,17 @@ class Simulation:
                                 np.count_nonzero(water), self.n_lost])
         wetted = P.owned("n_neigh")[water] >= self.case.output.front_min_neighbours
         front = np.max(P.owned("x")[water][wetted], initial=-math.inf)
+        g = self.case.geometry
+        if g.girder:
+            x = P.owned("x")[water]
+            over = (x >= g.girder_x) & (x <= g.girder_x + g.girder_width) & (y > g.girder_bottom + g.girder_depth)
+            overtopping = int(self.domain.sum([np.count_nonzero(over)])[0])
+        else:
+            overtopping = 0
         return {"mass": sums[0], "kinetic_energy": sums[1], "potential_energy": sums[2],
                 "max_speed": math.sqrt(self.domain.max(np.max(v2, initial=0.0))),
-                "front_x": self.domain.max(front), "n_water": int(sums[3]), "n_lost": int(sums[4])}
+                "front_x": self.domain.max(front), "n_water": int(sums[3]), "n_lost": int(sums[4]),
+                "n_over_girder": overtopping}
 
     def body_forces(self):
         """(Fx, Fy, Mz) per body in N/m of span, the reaction of the water on each wall body."""

@@ -1,8 +1,14 @@
 #!/usr/bin/env bash
-# The main job: set up .venv if needed, then run the demo case; outputs land in runs/<case name>/.
+# The main job: set up .venv if needed, run the coarse girder case on 2 ranks, plot its forces.
+# Outputs land in runs/girder_coarse/: run.json, diagnostics.csv, forces.csv, forces.png, parsph.rank*.log.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/run_scripts/setup_env.sh"
 cd "$root"
-case_file="${1:-run_scripts/dam_break_martin_moyce.toml}"
-exec "$root/.venv/bin/parsph" run "$case_file" "${@:2}"
+case_file="${1:-run_scripts/girder_coarse.toml}"
+name="$(basename "$case_file" .toml)"
+ranks="${PARSPH_RANKS:-2}"
+mpiexec -n "$ranks" "$root/.venv/bin/parsph" run "$case_file" --out "runs/$name" "${@:2}"
+if [ -f "runs/$name/forces.csv" ]; then
+    "$root/.venv/bin/python" postprocessing/plot_forces.py "runs/$name"
+fi

@@ -1,6 +1,7 @@
 """The girder case: buoyancy of a girder in still water, the lifting gate, and the bore's load history."""
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -87,11 +88,11 @@ diagnostics_interval = 0.005
     assert done.returncode == 0, done.stderr
     forces = np.genfromtxt(out / "run" / "forces.csv", delimiter=",", names=True)
     diagnostics = np.genfromtxt(out / "run" / "diagnostics.csv", delimiter=",", names=True)
-    return forces, diagnostics
+    return forces, diagnostics, out / "run"
 
 
 def test_forces_csv_has_the_load_cell_rate_and_the_papers_columns(bore_run):
-    forces, _ = bore_run
+    forces, *_ = bore_run
     names = forces.dtype.names
     assert names[:6] == ("t_s", "Fx_Nm", "Fy_Nm", "Mz_N_mm", "Fx_N_N", "Fy_N_N")
     assert np.allclose(np.diff(forces["t_s"]), 0.001, atol=1e-9)
@@ -101,7 +102,7 @@ def test_forces_csv_has_the_load_cell_rate_and_the_papers_columns(bore_run):
 
 
 def test_drag_peaks_when_the_bore_arrives(bore_run):
-    forces, diagnostics = bore_run
+    forces, diagnostics, _ = bore_run
     arrival = diagnostics["t"][np.argmax(diagnostics["front_x"] >= 0.4)]
     assert 0.1 < arrival < 0.6
     t, fx = forces["t_s"], forces["Fx_Nm"]
@@ -111,3 +112,13 @@ def test_drag_peaks_when_the_bore_arrives(bore_run):
     assert np.mean(fx[after]) > 0.0  # pushed downstream
     # the pressure-integrated estimate sees the water before contact (README, Known limitations)
     assert np.all(np.isfinite(forces["Fx_p_Nm"])) and np.max(np.abs(forces["Fx_p_Nm"][after])) > 0.0
+
+
+def test_force_plot_is_drawn_from_the_runs_files(bore_run, tmp_path):
+    import matplotlib.image
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "postprocessing"))
+    import plot_forces
+    run_dir = bore_run[2]
+    out = plot_forces.plot([run_dir], tmp_path / "forces.png")
+    pixels = matplotlib.image.imread(out)
+    assert pixels.shape[0] > 100 and pixels.reshape(-1, pixels.shape[-1]).std(axis=0).max() > 0.05

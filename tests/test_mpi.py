@@ -53,6 +53,19 @@ def test_two_ranks_give_the_one_rank_particles_and_forces(one_and_two):
     assert np.max(np.abs(one["forces"] - two["forces"])) <= 1e-9 * np.max(np.abs(one["forces"]))
 
 
+def test_coarse_girder_case_gives_the_same_particles_and_girder_forces_on_two_ranks(tmp_path):
+    import tomllib
+    case = tomllib.loads((Path(__file__).resolve().parents[1] / "run_scripts" / "girder_coarse.toml").read_text())
+    case["output"]["progress"] = False
+    case["parallel"] = {"rebalance_interval": 50, "check_interval": 25}
+    one, two = run_steps(tmp_path, 1, case), run_steps(tmp_path, 2, case)
+    assert np.array_equal(one["gid"], two["gid"])
+    for name in ("x", "y", "vx", "vy"):
+        assert np.max(np.abs(one[name] - two[name])) <= 1e-9 * np.max(np.abs(one[name])), name
+    assert np.max(np.abs(one["forces"] - two["forces"])) <= 1e-9 * max(np.max(np.abs(one["forces"])), 1e-12)
+    assert np.max(np.abs(one["vx"])) > 0.1  # the gate has opened and the water runs
+
+
 def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
     one, two = one_and_two
     n = len(one["gid"])
