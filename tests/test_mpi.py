@@ -9,18 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import TANK, merged
+
 MPI_SCRIPTS = Path(__file__).parent / "mpi"
 MPIEXEC = shutil.which("mpiexec")
 pytestmark = pytest.mark.mpi
 
-DAM_BREAK = {
-    "case": {"name": "mpi_dam_break"},
-    "geometry": {"type": "tank", "length": 0.4, "wall_height": 0.15, "water_length": 0.1, "water_height": 0.1},
-    "sph": {"spacing": 0.003},
-    "time": {"end_time": 1.0},
-    "output": {"progress": False},
-    "parallel": {"rebalance_interval": 20, "check_interval": 10},
-}
+DAM_BREAK = merged(TANK, geometry={"length": 0.4, "water_length": 0.1}, sph={"spacing": 0.003},
+                   time={"end_time": 1.0}, parallel={"rebalance_interval": 20, "check_interval": 10})
 
 
 def mpirun(ranks, script, *args, timeout=600):
@@ -83,8 +79,7 @@ def test_rebalancing_keeps_the_busiest_rank_within_10_percent_of_the_mean(one_an
 
 def test_a_rank_left_empty_keeps_working(tmp_path, one_and_two):
     one, _ = one_and_two
-    case = json.loads(json.dumps(DAM_BREAK))
-    case["parallel"].update({"cuts": [10.0], "rebalance_interval": 0})
+    case = merged(DAM_BREAK, parallel={"cuts": [10.0], "rebalance_interval": 0})
     empty = run_steps(tmp_path, 2, case)
     assert np.all(empty["counts"][:, 1] == 0)
     assert np.max(np.abs(one["x"] - empty["x"])) <= 1e-9
