@@ -118,9 +118,11 @@ def test_convex_corner_images_fill_the_body_corner_once(gap, expected):
 
 def test_convex_corner_beyond_both_faces_gets_no_image():
     walls = box(1.5, 0.05, 1.6, 0.08)
-    *_, counts = ghosts_of(walls, np.array([1.495, 1.503, 1.55]), np.array([0.086, 0.086, 0.04]), np.zeros(3),
-                           np.zeros(3), 0.02)
-    assert counts.tolist() == [0, 1, 1]
+    # beyond both faces; above the top face; above it so near the corner that its image is the left face's
+    # to give; below the bottom face
+    *_, counts = ghosts_of(walls, np.array([1.495, 1.515, 1.503, 1.55]), np.array([0.086, 0.086, 0.086, 0.04]),
+                           np.zeros(4), np.zeros(4), 0.02)
+    assert counts.tolist() == [0, 1, 0, 1]
 
 
 def test_a_rising_gate_leaves_its_corner_with_the_floor_and_then_the_computation():
