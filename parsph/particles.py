@@ -89,11 +89,6 @@ class ParticleSet:
             spare[name] = array
             self.arrays[name] = other
 
-    def snapshot(self, names=None):
-        """Copies of the owned rows of the named fields (all fields by default)."""
-        names = names or list(self.arrays)
-        return {name: self.owned(name).copy() for name in names}
-
 
 @numba.njit(parallel=True, cache=True)
 def gather(source, order, n, target):
