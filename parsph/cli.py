@@ -77,13 +77,13 @@ def run(args):
     if case.geometry.girder:
         plugins.append(BodyForces(out_dir, "girder", case.output.forces_interval, case.output.average_window,
                                   case.geometry.span))
-    if case.output.progress and not args.quiet:
+    if case.output.progress and not args.quiet and sys.stderr.isatty():
         plugins.append(Progress(case.time.end_time))
     log.info("case %s from %s -> %s on %d rank(s) x %d Numba thread(s)", case.case.name, args.case, out_dir,
              comm.Get_size(), threads)
     sim = Simulation(case, comm, plugins)
     log.info("%d water and %d wall particles, h = %.4g m, c0 = %.4g m/s", sim.n_water_initial,
-             sim.particles.n_owned - sim.n_water_initial, sim.h, case.sound_speed)
+             sim.n_particles_initial - sim.n_water_initial, sim.h, case.sound_speed)
     try:
         sim.run()
     except BlowUp as err:
@@ -129,7 +129,7 @@ def main(argv=None):
     p_run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a case-file value (repeatable)")
     p_run.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: NUMBA_NUM_THREADS, else cores / ranks)")
-    p_run.add_argument("--quiet", action="store_true", help="no progress bar (batch jobs)")
+    p_run.add_argument("--quiet", action="store_true", help="no progress bar (also off when stderr is not a terminal)")
     p_run.set_defaults(func=run)
     sub.add_parser("info", help="versions of parsph and its MPI / HDF5 / Numba stack").set_defaults(func=info)
     args = parser.parse_args(argv)

@@ -133,11 +133,12 @@ class RunRecord(Plugin):
     def after_step(self, sim):
         pass
 
-    def write_record(self, sim, status):
+    def write_record(self, sim, status, collective=True):
+        """Rewrite run.json; `collective` False after a failure on some rank, when a reduction could hang."""
+        lost = int(sim.domain.sum([sim.n_lost])[0]) if collective else None
         if sim.domain.rank != 0:
             return
         import numba
-        P = sim.particles
         record = {
             "parsph_version": __version__, "python": platform.python_version(), "numba": numba.__version__,
             "numba_threads": numba.get_num_threads(), "ranks": sim.domain.size, "status": status,
@@ -146,8 +147,8 @@ class RunRecord(Plugin):
                         "tait_B": sim.b_eos, "repulsion_strength_D": sim.case.repulsion_strength,
                         "max_speed_bound": sim.case.max_speed},
             "time": sim.time, "steps": sim.step_count, "force_evaluations": sim.evaluations,
-            "particles": {"water_initial": sim.n_water_initial, "wall_virtual": int((P.owned("kind") == 1).sum()),
-                          "water_lost": sim.n_lost},
+            "particles": {"water_initial": sim.n_water_initial,
+                          "wall_virtual_initial": sim.n_particles_initial - sim.n_water_initial, "water_lost": lost},
             "wall_seconds_stepping": sim.wall_seconds,
             "wall_seconds_total": wallclock.perf_counter() - self.started,
             "particle_steps_per_second": sim.particle_evaluations / sim.wall_seconds if sim.wall_seconds else None,
@@ -158,7 +159,7 @@ class RunRecord(Plugin):
         tmp.replace(self.path)
 
     def finalise(self, sim, status):
-        self.write_record(sim, status)
+        self.write_record(sim, status, collective=status in ("completed", "blown up"))
 
 
 class Progress(Plugin):
