@@ -23,13 +23,16 @@ class DecompositionError(RuntimeError):
 class Domain:
     """This rank's slab of the flume and the collective operations the solver needs."""
 
-    def __init__(self, comm, x_min, x_max, reach, fixed_cuts=()):
+    def __init__(self, comm, x_min, x_max, kernel_reach, skin, fixed_cuts=()):
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
         self.x_min = float(x_min)
         self.x_max = float(x_max)
-        self.reach = float(reach)
+        # halo copies reach `skin` beyond the kernel, so owned particles may drift up to skin / 2 out of
+        # their slab before they must migrate (from either side of a cut)
+        self.reach = float(kernel_reach + skin)
+        self.drift_allowed = 0.5 * float(skin)
         self.fixed_cuts = tuple(fixed_cuts)
         if self.fixed_cuts and len(self.fixed_cuts) != self.size - 1:
             raise ValueError(f"[parallel] cuts has {len(self.fixed_cuts)} values; {self.size} ranks need "
@@ -138,6 +141,19 @@ class Domain:
 
     def max(self, value):
         return self.comm.allreduce(float(value), op=MPI.MAX)
+
+    def drift_outside(self, x):
+        """How far the owned particles at x have drifted out of this rank's slab (0 while all are inside)."""
+        if self.size == 1 or len(x) == 0:
+            return 0.0
+        return float(max(0.0, self.cuts[self.rank] - x.min(), x.max() - self.cuts[self.rank + 1]))
+
+    def max_all(self, values):
+        """Element-wise maximum over ranks of a float array."""
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        out = np.empty_like(values)
+        self.comm.Allreduce(values, out, op=MPI.MAX)
+        return out
 
     def sum(self, values):
         """Element-wise sum over ranks of a float array."""

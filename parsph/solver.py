@@ -53,8 +53,9 @@ class Simulation:
         self.plugins = list(plugins)
         geo = geometry.build(case)
         self.box = geo.box
-        self.domain = Domain(comm, self.box[0], self.box[1], 2.0 * case.smoothing_length + 0.25 * case.sph.spacing,
+        self.domain = Domain(comm, self.box[0], self.box[1], 2.0 * case.smoothing_length, 0.25 * case.sph.spacing,
                              case.parallel.cuts)
+        self.must_migrate = True
         self.walls = Walls(geo.segments, case.sph.spacing)
         self.virtual_limits = self.walls.virtual_particle_limits()
         self.h = case.smoothing_length
@@ -189,8 +190,11 @@ class Simulation:
         if parallel.rebalance_interval and self.step_count % parallel.rebalance_interval == 0:
             with self.phase("rebalance"):
                 self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
+            self.must_migrate = True
         with self.phase("migration"):
-            self.domain.migrate(P)
+            if self.must_migrate:
+                self.domain.migrate(P)
+                self.must_migrate = False
             if parallel.check_interval and self.step_count % parallel.check_interval == 0:
                 removed, removed_gids = self.domain.sum([self.n_removed, self.removed_gid_sum])
                 self.domain.check_particles(P.owned("gid"), self.n_particles_initial - int(removed),
@@ -243,12 +247,16 @@ class Simulation:
         return self.domain.min(dt)
 
     def check_health(self):
+        """Stop on a non-finite value or a speed above the bound; note whether migration is due."""
         P = self.particles
         water = P.fluid_mask()
         speed2 = np.max(P.owned("vx")[water] ** 2 + P.owned("vy")[water] ** 2, initial=0.0)
         rho_min = np.min(P.owned("rho")[water], initial=self.rho0)
         bad = not (speed2 <= self.case.max_speed ** 2) or not (rho_min > 0.0)
-        if self.domain.max(float(bad)) > 0.0:
+        # one reduction serves the health check and tells whether particles drifted far enough to migrate
+        any_bad, drift = self.domain.max_all([float(bad), self.domain.drift_outside(P.owned("x"))])
+        self.must_migrate = self.must_migrate or drift > self.domain.drift_allowed
+        if any_bad > 0.0:
             detail = ""
             if bad:
                 speed = np.hypot(P.owned("vx")[water], P.owned("vy")[water])
