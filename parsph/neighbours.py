@@ -24,6 +24,10 @@ class CellGrid:
         counting_sort(x, y, n, self.x_min, self.y_min, self.cell, self.ncx, self.ncy,
                       self.cell_of, self.cell_start, self.order)
 
+    def cells_of(self, x, y):
+        """Cell index of each point (points outside the box join the nearest edge cell)."""
+        return cell_indices(x, y, len(x), self.x_min, self.y_min, self.cell, self.ncx, self.ncy)
+
     def sorted_by_cell(self, x, y, n):
         """Permutation that sorts the first n particles by cell, stable (a counting sort)."""
         order = np.empty(n, np.int64)
@@ -37,6 +41,14 @@ def cell_index(x, y, x_min, y_min, cell, ncx, ncy):
     cx = min(max(int((x - x_min) / cell), 0), ncx - 1)
     cy = min(max(int((y - y_min) / cell), 0), ncy - 1)
     return cy * ncx + cx
+
+
+@numba.njit(cache=True)
+def cell_indices(x, y, n, x_min, y_min, cell, ncx, ncy):
+    keys = np.empty(n, np.int64)
+    for i in range(n):
+        keys[i] = cell_index(x[i], y[i], x_min, y_min, cell, ncx, ncy)
+    return keys
 
 
 @numba.njit(cache=True)

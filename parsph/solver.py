@@ -12,7 +12,7 @@ from .domain import Domain
 from .formulas import sound_speed, tait_coefficient, tait_density, tait_pressure
 from .integrator import drift, kick
 from .interactions import kernel_sums, pass_one, pass_two
-from .neighbours import CellGrid, cell_index
+from .neighbours import CellGrid
 from .particles import FLUID, GHOST, WALL, ParticleSet
 from .walls import Walls, count_ghosts, fill_ghosts, mirror_strain
 
@@ -35,14 +35,6 @@ def max_sound_speed(n, kind, rho, rho0, b, gamma):
         if kind[i] == FLUID and rho[i] > rho_max:
             rho_max = rho[i]
     return sound_speed(rho_max, rho0, b, gamma)
-
-
-@numba.njit(cache=True)
-def cells_of(n, x, y, x_min, y_min, cell, ncx, ncy):
-    keys = np.empty(n, np.int64)
-    for i in range(n):
-        keys[i] = cell_index(x[i], y[i], x_min, y_min, cell, ncx, ncy)
-    return keys
 
 
 class Simulation:
@@ -301,21 +293,17 @@ class Simulation:
         m = P.owned("m")[water]
         vx, vy, y = P.owned("vx")[water], P.owned("vy")[water], P.owned("y")[water]
         v2 = vx * vx + vy * vy
-        sums = self.domain.sum([m.sum(), 0.5 * np.sum(m * v2), np.sum(m * self.case.fluid.gravity * y),
-                                np.count_nonzero(water), self.n_lost])
-        wetted = P.owned("n_neigh")[water] >= self.case.output.front_min_neighbours
-        front = np.max(P.owned("x")[water][wetted], initial=-math.inf)
+        x = P.owned("x")[water]
         g = self.case.geometry
-        if g.girder:
-            x = P.owned("x")[water]
-            over = (x >= g.girder_x) & (x <= g.girder_x + g.girder_width) & (y > g.girder_bottom + g.girder_depth)
-            overtopping = int(self.domain.sum([np.count_nonzero(over)])[0])
-        else:
-            overtopping = 0
+        over = ((x >= g.girder_x) & (x <= g.girder_x + g.girder_width) & (y > g.girder_bottom + g.girder_depth)
+                if g.girder else np.zeros(0, bool))
+        sums = self.domain.sum([m.sum(), 0.5 * np.sum(m * v2), np.sum(m * self.case.fluid.gravity * y),
+                                np.count_nonzero(water), self.n_lost, np.count_nonzero(over)])
+        wetted = P.owned("n_neigh")[water] >= self.case.output.front_min_neighbours
+        v2_max, front = self.domain.max_all([np.max(v2, initial=0.0), np.max(x[wetted], initial=-math.inf)])
         return {"mass": sums[0], "kinetic_energy": sums[1], "potential_energy": sums[2],
-                "max_speed": math.sqrt(self.domain.max(np.max(v2, initial=0.0))),
-                "front_x": self.domain.max(front), "n_water": int(sums[3]), "n_lost": int(sums[4]),
-                "n_over_girder": overtopping}
+                "max_speed": math.sqrt(v2_max), "front_x": front, "n_water": int(sums[3]), "n_lost": int(sums[4]),
+                "n_over_girder": int(sums[5])}
 
     def body_forces(self):
         """(Fx, Fy, Mz) per body in N/m of span, the reaction of the water on each wall body."""
@@ -331,7 +319,7 @@ class Simulation:
         g = self.grid
         px = np.ascontiguousarray(px, float)
         py = np.ascontiguousarray(py, float)
-        cells = cells_of(len(px), px, py, g.x_min, g.y_min, g.cell, g.ncx, g.ncy)
+        cells = g.cells_of(px, py)
         values = np.stack([getattr(P, name)[: P.n_total] for name in names], axis=1)
         sums, weight = kernel_sums(px, py, P.x, P.y, P.m, P.rho, P.kind, values, P.n_owned, self.h, cells,
                                    g.cell_start, g.order, g.ncx, g.ncy)
