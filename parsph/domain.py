@@ -42,7 +42,6 @@ class Domain:
             self.cuts[1:-1] = self.fixed_cuts
         self._halo_send = np.zeros(0, np.int64)
         self._halo_counts = np.zeros(self.size, np.int64)
-        self._halo_recv_counts = np.zeros(self.size, np.int64)
 
     # ---- ownership ----------------------------------------------------------------------------------
     def owner(self, x):
