@@ -1,7 +1,9 @@
-"""The `parsph` command: run a case, show the installation; the same under mpiexec -n N."""
+"""The `parsph` command: run, restart or export a case, show the installation; the same under mpiexec -n N."""
 import argparse
+import json
 import logging
 import os
+import signal
 import sys
 import time
 import traceback
@@ -58,39 +60,113 @@ def abort_on_exception(comm):
     sys.excepthook = hook
 
 
-def run(args):
+def install_stop_handlers(sim):
+    """SIGTERM (a cluster's wall-clock limit) or a first SIGINT asks for a checkpoint and a clean stop at the
+    end of the step; a second SIGINT interrupts at once."""
+    def request_stop(signum, frame):
+        if signum == signal.SIGINT and sim.stop_requested:
+            raise KeyboardInterrupt
+        sim.stop_requested = True
+        log.warning("%s received: stopping after this step with a checkpoint", signal.Signals(signum).name)
+
+    signal.signal(signal.SIGTERM, request_stop)
+    signal.signal(signal.SIGINT, request_stop)
+
+
+def build_plugins(case, out_dir, quiet, hdf5_mode):
+    """The outputs of a run, in the order they act after a step (the checkpoint last, so it records them)."""
+    from .outputs import (BodyForces, Checkpoint, DiagnosticsCSV, ParticleOutput, Progress, RunRecord,
+                          SeriesHDF5)
+    o = case.output
+    series = [DiagnosticsCSV(out_dir, o.diagnostics_interval)]
+    if case.geometry.girder:
+        series.append(BodyForces(out_dir, "girder", o.forces_interval, o.average_window, case.geometry.span))
+    plugins = [RunRecord(out_dir, {"hdf5_mode": hdf5_mode}), *series]
+    if o.particles_interval:
+        plugins.append(ParticleOutput(out_dir, o.particles_interval, hdf5_mode, o.vtk))
+    plugins.append(SeriesHDF5(out_dir, series, o.particles_interval or case.time.end_time))
+    if o.progress and not quiet and sys.stderr.isatty():
+        plugins.append(Progress(case.time.end_time))
+    plugins.append(Checkpoint(out_dir, o.checkpoint_interval, o.checkpoint_minutes, o.checkpoint_keep, hdf5_mode,
+                              plugins))
+    return plugins
+
+
+def run(args, checkpoint=None):
+    """`parsph run CASE` or, with a checkpoint, `parsph restart CHECKPOINT`: the same set-up and loop."""
     from mpi4py import MPI
 
-    from .outputs import BodyForces, DiagnosticsCSV, Progress, RunRecord
+    from .hdf5io import choose_mode
     from .solver import BlowUp, Simulation
 
     comm = MPI.COMM_WORLD
     abort_on_exception(comm)
-    case = load_case(args.case, args.set)
-    out_dir = Path(args.out or Path("runs") / case.case.name)
+    if checkpoint is None:
+        case = load_case(args.case, args.set)
+        out_dir = Path(args.out or Path("runs") / case.case.name)
+    else:
+        case = case_of_checkpoint(checkpoint, args.set)
+        out_dir = Path(args.out or checkpoint.resolve().parent.parent)
+    try:
+        hdf5_mode = choose_mode(case.output.hdf5_mode)
+    except ValueError as err:
+        raise CaseError(f"{case.source}: {err}") from None
     if comm.Get_rank() == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
     comm.Barrier()
     _setup_logging(comm.Get_rank(), out_dir)
     threads = configure_threads(comm, args.threads)
-    plugins = [RunRecord(out_dir), DiagnosticsCSV(out_dir, case.output.diagnostics_interval)]
-    if case.geometry.girder:
-        plugins.append(BodyForces(out_dir, "girder", case.output.forces_interval, case.output.average_window,
-                                  case.geometry.span))
-    if case.output.progress and not args.quiet and sys.stderr.isatty():
-        plugins.append(Progress(case.time.end_time))
-    log.info("case %s from %s -> %s on %d rank(s) x %d Numba thread(s)", case.case.name, args.case, out_dir,
-             comm.Get_size(), threads)
-    sim = Simulation(case, comm, plugins)
-    log.info("%d water and %d wall particles, h = %.4g m, c0 = %.4g m/s", sim.n_water_initial,
-             sim.n_particles_initial - sim.n_water_initial, sim.h, case.sound_speed)
+    plugins = build_plugins(case, out_dir, args.quiet, hdf5_mode)
+    log.info("case %s from %s -> %s on %d rank(s) x %d Numba thread(s); particle files by %s", case.case.name,
+             checkpoint or args.case, out_dir, comm.Get_size(), threads, hdf5_mode)
+    sim = Simulation(case, comm, plugins, checkpoint)
+    install_stop_handlers(sim)
+    log.info("%d water and %d wall particles, h = %.4g m, c0 = %.4g m/s%s", sim.n_water_initial,
+             sim.n_particles_initial - sim.n_water_initial, sim.h, case.sound_speed,
+             f"; continuing from t = {sim.time:.6g} s, step {sim.step_count}" if checkpoint else "")
     try:
-        sim.run()
+        status = sim.run()
     except BlowUp as err:
         log.error("%s; outputs so far are kept in %s", err, out_dir)
         return 3
+    if status == "interrupted":
+        log.warning("stopped at t = %.6g s, step %d; continue with: parsph restart %s", sim.time, sim.step_count,
+                    plugins[-1].written[-1])
+        return 0
     log.info("done: %d steps to t = %.4g s in %.1f s (%.3g particle-steps/s)", sim.step_count, sim.time,
              sim.wall_seconds, sim.particle_evaluations / max(sim.wall_seconds, 1e-30))
+    return 0
+
+
+def case_of_checkpoint(path, overrides=()):
+    """The resolved case stored in a checkpoint, with 'section.key=value' overrides (e.g. a later end_time)."""
+    from .config import parse_override, validate
+    from .hdf5io import read_attrs
+    try:
+        attrs = read_attrs(path)
+    except (FileNotFoundError, OSError) as err:
+        raise CaseError(f"{path}: cannot read the checkpoint ({err})") from None
+    if "plugins" not in attrs:
+        raise CaseError(f"{path}: not a parsph checkpoint (no run state in it)")
+    raw = json.loads(attrs["case"])
+    for text in overrides:
+        section, key, value = parse_override(text)
+        raw.setdefault(section, {})[key] = value
+    return validate(raw, f"{attrs['case_file']} (from checkpoint {path})")
+
+
+def restart(args):
+    return run(args, Path(args.checkpoint))
+
+
+def export(args):
+    from .vtk import export_run
+    try:
+        steps = export_run(args.run_dir)
+    except FileNotFoundError as err:
+        print(f"parsph: error: {err}", file=sys.stderr)
+        return 2
+    print(f"{steps} steps exported to {Path(args.run_dir) / 'vtk'}; open particles.pvd and walls.pvd in ParaView")
     return 0
 
 
@@ -125,12 +201,21 @@ def main(argv=None):
     sub = parser.add_subparsers(dest="command", required=True)
     p_run = sub.add_parser("run", help="run a case file")
     p_run.add_argument("case", help="TOML case file")
-    p_run.add_argument("--out", help="output folder (default runs/<case name>)")
-    p_run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                       help="override a case-file value (repeatable)")
-    p_run.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: NUMBA_NUM_THREADS, else cores / ranks)")
-    p_run.add_argument("--quiet", action="store_true", help="no progress bar (also off when stderr is not a terminal)")
+    p_restart = sub.add_parser("restart", help="continue a run from one of its checkpoints")
+    p_restart.add_argument("checkpoint", help="checkpoints/checkpoint_STEP.h5 of a run")
+    for p, out_help in ((p_run, "output folder (default runs/<case name>)"),
+                        (p_restart, "output folder (default: the checkpoint's run folder, continued)")):
+        p.add_argument("--out", help=out_help)
+        p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                       help="override a case-file value (repeatable), e.g. time.end_time=5")
+        p.add_argument("--threads", type=int, default=0,
+                       help="Numba threads per rank (default: NUMBA_NUM_THREADS, else cores / ranks)")
+        p.add_argument("--quiet", action="store_true", help="no progress bar (also off when stderr is not a terminal)")
     p_run.set_defaults(func=run)
+    p_restart.set_defaults(func=restart)
+    p_export = sub.add_parser("export", help="write the VTK files and .pvd series of a run from its HDF5 files")
+    p_export.add_argument("run_dir", help="a run's output folder")
+    p_export.set_defaults(func=export)
     sub.add_parser("info", help="versions of parsph and its MPI / HDF5 / Numba stack").set_defaults(func=info)
     args = parser.parse_args(argv)
     try:

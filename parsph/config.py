@@ -110,6 +110,18 @@ SCHEMA = {
         Key("front_min_neighbours", int, 4, "-", "the surge front is the largest x of water with this many neighbours",
             non_negative=True),
         Key("progress", bool, True, "", "show a progress bar on rank 0"),
+        Key("particles_interval", float, 0.05, "s", "simulated time between particle files (HDF5, and VTK for "
+            "ParaView); 0: none", non_negative=True),
+        Key("hdf5_mode", str, "auto", "", "how ranks write particle files: 'mpio' (collective, needs h5py built "
+            "against MPI HDF5), 'gather' (through rank 0), or 'auto' (mpio when possible)",
+            choices=("auto", "mpio", "gather")),
+        Key("vtk", bool, True, "", "also write vtk/*.vtu and the particles.pvd / walls.pvd series at each particle "
+            "file (else `parsph export RUN_DIR` makes them later)"),
+        Key("checkpoint_interval", int, 0, "steps", "write a checkpoint every this many steps; 0: never (a "
+            "checkpoint is always written on SIGTERM or SIGINT)", non_negative=True),
+        Key("checkpoint_minutes", float, 0.0, "min", "write a checkpoint every this many minutes of wall time; "
+            "0: never", non_negative=True),
+        Key("checkpoint_keep", int, 2, "-", "how many of the newest checkpoints to keep", positive=True),
     ),
 }
 

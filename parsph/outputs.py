@@ -1,7 +1,9 @@
-"""Output plugins called by the main loop: diagnostics CSV, run record (run.json), progress bar."""
+"""Output plugins called by the main loop: CSV and HDF5 series, particle files with VTK, checkpoints, run.json, progress."""
 import csv
 import json
+import logging
 import math
+import os
 import platform
 import time as wallclock
 from pathlib import Path
@@ -9,10 +11,17 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .hdf5io import temporary_name, write_particles
+
+log = logging.getLogger("parsph")
 
 
 class Plugin:
-    """Base: output due every `interval` of simulated time (inf: only at start and end)."""
+    """Base: output due every `interval` of simulated time (inf: only at start and end).
+
+    A restarted run calls `resume(sim, state)` with what `state()` returned when the checkpoint was written,
+    instead of `start(sim)`.
+    """
 
     interval = math.inf
 
@@ -22,6 +31,12 @@ class Plugin:
     def start(self, sim):
         self.next_time = sim.time
         self.after_step(sim)
+
+    def state(self):
+        return {"next_time": self.next_time}
+
+    def resume(self, sim, state):
+        self.next_time = state["next_time"]
 
     def after_step(self, sim):
         if sim.time >= self.next_time - 1e-9 * max(self.interval, 1e-30):
@@ -36,36 +51,53 @@ class Plugin:
         pass
 
 
-class DiagnosticsCSV(Plugin):
-    """diagnostics.csv: t, dt, mass, energies, max speed, surge front, water and lost particle counts, and
-    the water particles above the girder's top (overtopping; 0 without a girder)."""
+class CSVSeries(Plugin):
+    """A time series written by rank 0 as CSV rows (flushed each row) and kept in memory for series.h5.
 
-    columns = ["t", "step", "dt", "mass", "kinetic_energy", "potential_energy", "max_speed", "front_x",
-               "n_water", "n_lost", "n_over_girder"]
+    On restart the CSV keeps its rows up to the checkpoint's time and continues from there.
+    """
+
+    name = ""
+    columns = ()
+    units = ()
 
     def __init__(self, out_dir, interval):
         super().__init__()
         self.interval = interval
-        self.path = Path(out_dir) / "diagnostics.csv"
+        self.path = Path(out_dir) / f"{self.name}.csv"
+        self.rows = []
         self.file = None
-        self.last_dt = 0.0
 
-    def start(self, sim):
+    def header(self):
+        return [f"{c} [{u}]" if u else c for c, u in zip(self.columns, self.units)]
+
+    def _open(self, sim, rows):
         if sim.domain.rank == 0:
+            self.rows = rows
             self.file = open(self.path, "w", newline="")
             self.writer = csv.writer(self.file)
-            self.writer.writerow(self.columns)
+            self.writer.writerow(self.header())
+            self.writer.writerows([f"{v:.10g}" for v in row] for row in rows)
+            self.file.flush()
+
+    def start(self, sim):
+        self._open(sim, [])
         super().start(sim)
 
-    def after_step(self, sim):
-        self.last_dt = sim.last_dt
-        super().after_step(sim)
+    def resume(self, sim, state):
+        super().resume(sim, state)
+        rows = []
+        if sim.domain.rank == 0 and self.path.exists():
+            with open(self.path, newline="") as f:
+                rows = [[float(v) for v in row] for row in list(csv.reader(f))[1:] if row]
+        self._open(sim, [row for row in rows if row[0] <= sim.time * (1 + 1e-12)])
 
-    def write(self, sim):
-        d = sim.global_diagnostics()
+    def append(self, row):
         if self.file:
-            self.writer.writerow([f"{sim.time:.9g}", sim.step_count, f"{self.last_dt:.6g}"]
-                                 + [f"{d[c]:.10g}" if isinstance(d[c], float) else d[c] for c in self.columns[3:]])
+            text = [f"{v:.10g}" for v in row]
+            # the memory copy holds what the CSV holds, so series.h5 and a restarted run's rows agree with it
+            self.rows.append([float(v) for v in text])
+            self.writer.writerow(text)
             self.file.flush()
 
     def finalise(self, sim, status):
@@ -73,7 +105,24 @@ class DiagnosticsCSV(Plugin):
             self.file.close()
 
 
-class BodyForces(Plugin):
+class DiagnosticsCSV(CSVSeries):
+    """diagnostics.csv: t, dt, mass, energies, max speed, surge front, water and lost particle counts, and
+    the water particles above the girder's top (overtopping; 0 without a girder)."""
+
+    name = "diagnostics"
+    columns = ("t", "step", "dt", "mass", "kinetic_energy", "potential_energy", "max_speed", "front_x",
+               "n_water", "n_lost", "n_over_girder")
+    units = ("s", "", "s", "kg/m", "J/m", "J/m", "m/s", "m", "", "", "")
+
+    def header(self):
+        return list(self.columns)
+
+    def write(self, sim):
+        d = sim.global_diagnostics()
+        self.append([sim.time, sim.step_count, sim.last_dt] + [d[c] for c in self.columns[3:]])
+
+
+class BodyForces(CSVSeries):
     """forces.csv: drag Fx (+ downstream), lift Fy (+ up) and moment Mz about the body's centroid.
 
     Per metre of span (N/m, N m/m) and, for Fx and Fy, in newtons for the model span; the trailing
@@ -81,41 +130,167 @@ class BodyForces(Plugin):
     estimate from the SPH-interpolated pressure integrated over the body's outline (suffix _p).
     """
 
-    columns = ["t", "Fx", "Fy", "Mz", "Fx_N", "Fy_N", "Fx_avg", "Fy_avg", "Mz_avg", "Fx_p", "Fy_p", "Mz_p"]
-    units = ["s", "N/m", "N/m", "N m/m", "N", "N", "N/m", "N/m", "N m/m", "N/m", "N/m", "N m/m"]
+    name = "forces"
+    columns = ("t", "Fx", "Fy", "Mz", "Fx_N", "Fy_N", "Fx_avg", "Fy_avg", "Mz_avg", "Fx_p", "Fy_p", "Mz_p")
+    units = ("s", "N/m", "N/m", "N m/m", "N", "N", "N/m", "N/m", "N m/m", "N/m", "N/m", "N m/m")
 
     def __init__(self, out_dir, body, interval, window, span):
-        super().__init__()
-        self.path = Path(out_dir) / "forces.csv"
+        super().__init__(out_dir, interval)
         self.body = body
-        self.interval = interval
         self.samples = max(1, int(round(window / interval)))
         self.span = span
         self.history = []
-        self.file = None
 
-    def start(self, sim):
-        self.index = sim.walls.bodies.index(self.body)
-        if sim.domain.rank == 0:
-            self.file = open(self.path, "w", newline="")
-            self.writer = csv.writer(self.file)
-            self.writer.writerow([f"{c} [{u}]" for c, u in zip(self.columns, self.units)])
-        super().start(sim)
+    def state(self):
+        return {**super().state(), "history": self.history}
+
+    def resume(self, sim, state):
+        self.history = [tuple(h) for h in state["history"]]
+        super().resume(sim, state)
 
     def write(self, sim):
-        fx, fy, mz = sim.body_forces()[self.index]
+        fx, fy, mz = sim.body_forces()[sim.walls.bodies.index(self.body)]
         pressure = sim.pressure_force(self.body)
         self.history.append((fx, fy, mz))
-        recent = np.mean(self.history[-self.samples:], axis=0)
         del self.history[: -self.samples]
-        if self.file:
-            row = [sim.time, fx, fy, mz, fx * self.span, fy * self.span, *recent, *pressure]
-            self.writer.writerow([f"{v:.9g}" for v in row])
-            self.file.flush()
+        recent = np.mean(self.history, axis=0)
+        self.append([sim.time, fx, fy, mz, fx * self.span, fy * self.span, *recent, *pressure])
+
+
+class SeriesHDF5(Plugin):
+    """series.h5: the CSV series again, a group per series and a dataset per column (attribute `unit`).
+
+    Rewritten whole (under a temporary name, then renamed) every `interval` and at the end, so it is never
+    half-written; the CSV files are the row-by-row record in between.
+    """
+
+    def __init__(self, out_dir, series, interval):
+        super().__init__()
+        self.path = Path(out_dir) / "series.h5"
+        self.series = list(series)
+        self.interval = interval
+
+    def write(self, sim):
+        if sim.domain.rank != 0:
+            return
+        import h5py
+        tmp = temporary_name(self.path)
+        with h5py.File(tmp, "w") as f:
+            f.attrs["parsph_version"] = __version__
+            f.attrs["case"] = json.dumps(sim.case.as_dict())
+            for series in self.series:
+                group = f.create_group(series.name)
+                table = np.array(series.rows, float).reshape(-1, len(series.columns))
+                for c, (column, unit) in enumerate(zip(series.columns, series.units)):
+                    group.create_dataset(column, data=table[:, c]).attrs["unit"] = unit
+        os.replace(tmp, self.path)
 
     def finalise(self, sim, status):
-        if self.file:
-            self.file.close()
+        self.write(sim)
+
+
+class ParticleOutput(Plugin):
+    """particles/particles_NNNNNN.h5 every `interval` (all ranks write, see parsph.hdf5io), and from it
+    vtk/*.vtu plus the particles.pvd and walls.pvd series that ParaView opens as a time series."""
+
+    FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
+
+    def __init__(self, out_dir, interval, mode, vtk):
+        super().__init__()
+        self.out_dir = Path(out_dir)
+        self.interval = interval
+        self.mode = mode
+        self.vtk = vtk
+        self.index = 0
+        self.entries = []
+
+    def _make_folder(self, sim):
+        if sim.domain.rank == 0:
+            (self.out_dir / "particles").mkdir(exist_ok=True)
+        sim.domain.comm.Barrier()
+
+    def start(self, sim):
+        self._make_folder(sim)
+        super().start(sim)
+
+    def state(self):
+        return {**super().state(), "index": self.index, "entries": self.entries}
+
+    def resume(self, sim, state):
+        self._make_folder(sim)
+        super().resume(sim, state)
+        self.index = state["index"]
+        self.entries = [tuple(e) for e in state["entries"]]
+
+    def write(self, sim):
+        path = self.out_dir / "particles" / f"particles_{self.index:06d}.h5"
+        P = sim.particles
+        w = sim.walls
+        active = w.active()
+        walls = {"start": w.start[active], "end": w.end[active], "body": w.body[active],
+                 "velocity": w.velocity[active], "body_names": json.dumps(w.bodies)}
+        write_particles(path, sim.domain.comm, self.mode, {name: P.owned(name) for name in self.FIELDS},
+                        file_attributes(sim, output_index=self.index, hdf5_mode=self.mode), {"walls": walls})
+        self.index += 1
+        if sim.domain.rank == 0:
+            self.entries.append((sim.time, str(path.relative_to(self.out_dir))))
+            if self.vtk:
+                from .vtk import PARTICLE_SERIES, WALL_SERIES, export_step, write_series
+                export_step(path, self.out_dir)
+                stems = [(t, Path(p).stem.replace("particles_", "")) for t, p in self.entries]
+                write_series(self.out_dir / PARTICLE_SERIES,
+                             [(t, self.out_dir / "vtk" / f"particles_{s}.vtu") for t, s in stems])
+                write_series(self.out_dir / WALL_SERIES, [(t, self.out_dir / "vtk" / f"walls_{s}.vtu") for t, s in stems])
+
+
+class Checkpoint(Plugin):
+    """checkpoints/checkpoint_STEP.h5 every `every_steps` steps, every `every_minutes` of wall time, and when
+    a stop was requested (SIGTERM, SIGINT); the newest `keep` are kept. `parsph restart FILE` continues."""
+
+    def __init__(self, out_dir, every_steps, every_minutes, keep, mode, plugins):
+        super().__init__()
+        self.folder = Path(out_dir) / "checkpoints"
+        self.every_steps = every_steps
+        self.every_seconds = 60.0 * every_minutes
+        self.keep = keep
+        self.mode = mode
+        self.plugins = plugins
+        self.last_wall = 0.0
+        self.written = []
+
+    def start(self, sim):
+        if sim.domain.rank == 0:
+            self.folder.mkdir(exist_ok=True)
+        self.last_wall = sim.wall_clock
+        sim.domain.comm.Barrier()
+
+    def resume(self, sim, state):
+        self.start(sim)
+
+    def after_step(self, sim):
+        due = ((self.every_steps and sim.step_count % self.every_steps == 0)
+               or (self.every_seconds and sim.wall_clock - self.last_wall >= self.every_seconds)
+               or sim.stop_requested)
+        if due:
+            self.write(sim)
+
+    def write(self, sim):
+        path = self.folder / f"checkpoint_{sim.step_count:09d}.h5"
+        states = {type(p).__name__: p.state() for p in self.plugins if p is not self}
+        sim.save_checkpoint(path, self.mode, states)
+        self.last_wall = sim.wall_clock
+        self.written.append(path)
+        if sim.domain.rank == 0:
+            for old in self.written[: -self.keep]:
+                old.unlink(missing_ok=True)
+        del self.written[: -self.keep]
+        log.info("checkpoint %s at t = %.6g s, step %d", path, sim.time, sim.step_count)
+
+
+def file_attributes(sim, **extra):
+    """What every HDF5 file of a run carries: the resolved case, code version, rank count, step and time."""
+    return {"parsph_version": __version__, "case": json.dumps(sim.case.as_dict()), "case_file": sim.case.source,
+            "ranks": sim.domain.size, "step": sim.step_count, "time": sim.time, **extra}
 
 
 class RunRecord(Plugin):
@@ -129,6 +304,14 @@ class RunRecord(Plugin):
     def start(self, sim):
         self.started = wallclock.perf_counter()
         self.write_record(sim, "running")
+
+    def resume(self, sim, state):
+        self.extra["restarts"] = state.get("restarts", []) + [{"checkpoint": str(sim.restored_from), "time": sim.time,
+                                                                "step": sim.step_count, "ranks": sim.domain.size}]
+        self.start(sim)
+
+    def state(self):
+        return {"restarts": self.extra.get("restarts", [])}
 
     def after_step(self, sim):
         pass
@@ -159,7 +342,7 @@ class RunRecord(Plugin):
         tmp.replace(self.path)
 
     def finalise(self, sim, status):
-        self.write_record(sim, status, collective=status in ("completed", "blown up"))
+        self.write_record(sim, status, collective=status in ("completed", "blown up", "interrupted"))
 
 
 class Progress(Plugin):
@@ -177,6 +360,9 @@ class Progress(Plugin):
                 "{l_bar}{bar}| {n:.4f}/{total:.3f} s [{elapsed}<{remaining}] {postfix}"))
         self.last_wall = wallclock.perf_counter()
         self.last_step = sim.step_count
+
+    def resume(self, sim, state):
+        self.start(sim)
 
     def after_step(self, sim):
         now = wallclock.perf_counter()

@@ -1,4 +1,5 @@
 """The simulation: builds the particle set from a case and advances it; the main loop reads like the physics."""
+import json
 import math
 import time as wallclock
 from collections import defaultdict
@@ -7,13 +8,14 @@ from contextlib import contextmanager
 import numba
 import numpy as np
 
-from . import geometry
+from . import geometry, hdf5io
 from .domain import Domain
 from .formulas import sound_speed, tait_coefficient, tait_density, tait_pressure
 from .integrator import drift, kick
 from .interactions import kernel_sums, pass_one, pass_two
 from .neighbours import CellGrid
-from .particles import FLUID, GHOST, WALL, ParticleSet
+from .outputs import file_attributes
+from .particles import FIELDS, FLUID, GHOST, WALL, ParticleSet
 from .walls import Walls, count_ghosts, fill_ghosts, mirror_strain
 
 
@@ -40,7 +42,8 @@ def max_sound_speed(n, kind, rho, rho0, b, gamma):
 class Simulation:
     """Particles, walls and the step of the paper's WCSPH scheme on this rank's part of the domain."""
 
-    def __init__(self, case, comm, plugins=()):
+    def __init__(self, case, comm, plugins=(), checkpoint=None):
+        """Build the case's initial state, or continue from a checkpoint file written by `save_checkpoint`."""
         self.case = case
         self.plugins = list(plugins)
         geo = geometry.build(case)
@@ -55,7 +58,6 @@ class Simulation:
         self.gamma = case.fluid.gamma
         self.b_eos = tait_coefficient(self.rho0, case.fluid.gravity, case.eos_height, self.gamma)
         self.grid = CellGrid(*self.box, 2.0 * self.h)
-        self._add_initial_particles(geo)
         self.time = 0.0
         self.step_count = 0
         self.last_dt = 0.0
@@ -64,7 +66,18 @@ class Simulation:
         self.particle_evaluations = 0
         self.wall_seconds = 0.0
         self.timers = defaultdict(float)
-        self.evaluate()
+        self._scratch = {}
+        # set by a signal handler; acted on by all ranks together, through the health check's reduction
+        self.stop_requested = False
+        self.wall_started = wallclock.perf_counter()
+        self.wall_clock = 0.0
+        self.plugin_states = {}
+        self.restored_from = checkpoint
+        if checkpoint is None:
+            self._add_initial_particles(geo)
+            self.evaluate()
+        else:
+            self._restore(checkpoint)
 
     # ---- set-up -------------------------------------------------------------------------------------
     def _add_initial_particles(self, geo):
@@ -96,7 +109,59 @@ class Simulation:
         self.domain.balance_cuts(x, everything.owned("kind"))
         everything.keep_owned(self.domain.owner(x) == self.domain.rank)
         self.particles = everything
-        self._scratch = {}
+
+    # ---- checkpoint and restart ---------------------------------------------------------------------
+    def save_checkpoint(self, path, mode, plugin_states):
+        """Every owned field and the counters a continued run needs, in one file written by all ranks.
+
+        The state is that at the end of a step: the accelerations and XSPH sums of the last evaluation
+        drive the next step's first kick, so they are stored rather than recomputed.
+        """
+        P = self.particles
+        removed, removed_gids, lost = self.domain.sum([self.n_removed, self.removed_gid_sum, self.n_lost])
+        attrs = file_attributes(
+            self, cuts=self.domain.cuts, must_migrate=self.must_migrate, n_lost=lost, n_removed=removed,
+            removed_gid_sum=removed_gids, n_water_initial=self.n_water_initial,
+            n_particles_initial=self.n_particles_initial, gid_checksum_initial=self.gid_checksum_initial,
+            evaluations=self.evaluations, particle_evaluations=self.particle_evaluations,
+            wall_seconds=self.wall_seconds, last_dt=self.last_dt, plugins=json.dumps(plugin_states), hdf5_mode=mode)
+        hdf5io.write_particles(path, self.domain.comm, mode, {name: P.owned(name) for name in FIELDS}, attrs)
+
+    def _restore(self, path):
+        """Continue from a checkpoint: on its rank count each rank takes back its own rows, cuts and all, so
+        the run goes on bit for bit; on another count the rows are re-cut and migrated first."""
+        attrs = hdf5io.read_attrs(path)
+        counts = np.asarray(attrs["rank_counts"])
+        rank, size = self.domain.rank, self.domain.size
+        same_ranks = len(counts) == size
+        if same_ranks:
+            lo = int(counts[:rank].sum())
+            hi = lo + int(counts[rank])
+        else:
+            lo, hi = np.linspace(0, counts.sum(), size + 1).astype(np.int64)[rank : rank + 2]
+        fields = hdf5io.read_fields(path, list(FIELDS), slice(int(lo), int(hi)))
+        self.particles = ParticleSet(hi - lo)
+        self.particles.add_owned(**fields)
+        self.time = float(attrs["time"])
+        self.walls.move_to(self.time)
+        self.step_count = int(attrs["step"])
+        for name in ("evaluations", "particle_evaluations", "n_water_initial", "n_particles_initial"):
+            setattr(self, name, int(attrs[name]))
+        self.wall_seconds = float(attrs["wall_seconds"])
+        self.last_dt = float(attrs["last_dt"])
+        self.gid_checksum_initial = float(attrs["gid_checksum_initial"])
+        # the whole run's counts live on rank 0; only their sums over ranks are ever read
+        first = rank == 0
+        self.n_lost = int(attrs["n_lost"]) if first else 0
+        self.n_removed = int(attrs["n_removed"]) if first else 0
+        self.removed_gid_sum = float(attrs["removed_gid_sum"]) if first else 0.0
+        if same_ranks:
+            self.domain.cuts[:] = attrs["cuts"]
+            self.must_migrate = bool(attrs["must_migrate"])
+        else:
+            self.domain.balance_cuts(self.particles.owned("x"), self.particles.owned("kind"))
+            self.must_migrate = True
+        self.plugin_states = json.loads(attrs["plugins"])
 
     def buffer(self, name, n, dtype=np.float64, shape=()):
         """A scratch array of at least n rows, reused between steps so the step allocates nothing."""
@@ -245,9 +310,14 @@ class Simulation:
         speed2 = np.max(P.owned("vx")[water] ** 2 + P.owned("vy")[water] ** 2, initial=0.0)
         rho_min = np.min(P.owned("rho")[water], initial=self.rho0)
         bad = not (speed2 <= self.case.max_speed ** 2) or not (rho_min > 0.0)
-        # one reduction serves the health check and tells whether particles drifted far enough to migrate
-        any_bad, drift = self.domain.max_all([float(bad), self.domain.drift_outside(P.owned("x"))])
+        # one reduction serves the health check, tells whether particles drifted far enough to migrate, and
+        # gives every rank the same stop request and wall clock (the slowest rank's) for checkpoints
+        any_bad, drift, stop, wall = self.domain.max_all([
+            float(bad), self.domain.drift_outside(P.owned("x")), float(self.stop_requested),
+            wallclock.perf_counter() - self.wall_started])
         self.must_migrate = self.must_migrate or drift > self.domain.drift_allowed
+        self.stop_requested = stop > 0.0
+        self.wall_clock = wall
         if any_bad > 0.0:
             detail = ""
             if bad:
@@ -261,10 +331,18 @@ class Simulation:
                          f"{detail}")
 
     def run(self):
-        """Step to the case's end time, calling each plugin when its output is due."""
+        """Step to the case's end time, calling each plugin when its output is due; returns the status.
+
+        A stop request (see `stop_requested`) ends the run after the step in which every rank saw it,
+        once the plugins (a checkpoint among them) have had that step.
+        """
         end = self.case.time.end_time
         for plugin in self.plugins:
-            plugin.start(self)
+            state = self.plugin_states.get(type(plugin).__name__)
+            if state is None:
+                plugin.start(self)
+            else:
+                plugin.resume(self, state)
         status = "completed"
         try:
             while self.time < end * (1.0 - 1e-12):
@@ -278,12 +356,16 @@ class Simulation:
                 self.wall_seconds += wallclock.perf_counter() - started
                 for plugin in self.plugins:
                     plugin.after_step(self)
+                if self.stop_requested:
+                    status = "interrupted"
+                    break
         except BaseException as err:
             status = "blown up" if isinstance(err, BlowUp) else f"stopped: {type(err).__name__}"
             raise
         finally:
             for plugin in self.plugins:
                 plugin.finalise(self, status)
+        return status
 
     # ---- measurements -------------------------------------------------------------------------------
     def global_diagnostics(self):

@@ -60,6 +60,10 @@ class Walls:
     def start(self):
         return self.start0 + self.velocity * self.time
 
+    @property
+    def end(self):
+        return self.end0 + self.velocity * self.time
+
     def move_to(self, time):
         self.time = float(time)
 
@@ -92,9 +96,7 @@ class Walls:
 
     def active(self):
         """Segments still in the computation: a rising gate leaves once its lower end passes remove_above."""
-        start = self.start
-        end = self.end0 + self.velocity * self.time
-        return np.minimum(start[:, 1], end[:, 1]) < self.remove_above
+        return np.minimum(self.start[:, 1], self.end[:, 1]) < self.remove_above
 
     def virtual_particles(self, inset=0.0):
         """Virtual particles at the wall spacing along every segment, each shared end point placed once.
@@ -132,7 +134,7 @@ class Walls:
         its segments are active and still meet (the gate's lower end leaves the tank floor as it rises).
         """
         start = self.start
-        end = self.end0 + self.velocity * self.time
+        end = self.end
         active = self.active()
         extent = np.stack([np.zeros(len(self.segments)), self.length], axis=1)
         extent[~active] = (1.0, -1.0)

@@ -119,7 +119,7 @@ def main():
         for ranks in args.ranks:
             with tempfile.TemporaryDirectory() as tmp:
                 out = Path(tmp) / "result.json"
-                command = [shutil.which("mpiexec"), "-n", str(ranks), sys.executable, __file__, "--json", str(out),
+                command = [shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec"), "-n", str(ranks), sys.executable, __file__, "--json", str(out),
                            "--water", str(args.water), "--steps", str(args.steps), "--repeats", str(args.repeats),
                            "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads)]
                 subprocess.run(command, check=True)

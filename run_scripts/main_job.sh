@@ -8,7 +8,7 @@ cd "$root"
 case_file="${1:-run_scripts/girder_coarse.toml}"
 name="$(basename "$case_file" .toml)"
 ranks="${PARSPH_RANKS:-2}"
-mpiexec -n "$ranks" "$root/.venv/bin/parsph" run "$case_file" --out "runs/$name" "${@:2}"
+"$root/.venv/bin/mpiexec" -n "$ranks" "$root/.venv/bin/parsph" run "$case_file" --out "runs/$name" "${@:2}"
 if [ -f "runs/$name/forces.csv" ]; then
     "$root/.venv/bin/python" postprocessing/plot_forces.py "runs/$name"
 fi

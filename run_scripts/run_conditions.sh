@@ -6,6 +6,6 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 ranks="${1:-2}"
 bash "$root/run_scripts/setup_env.sh"
 for condition in I II III; do
-    mpiexec -n "$ranks" "$root/.venv/bin/parsph" run "$root/run_scripts/girder_condition_$condition.toml" \
+    "$root/.venv/bin/mpiexec" -n "$ranks" "$root/.venv/bin/parsph" run "$root/run_scripts/girder_condition_$condition.toml" \
         --out "$root/runs/girder_condition_$condition" --quiet "${@:2}"
 done

@@ -1,5 +1,9 @@
-"""Small cases built in memory for the tests."""
+"""Small cases built in memory for the tests, and how the tests launch MPI jobs."""
 import copy
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 from parsph.config import validate
 
@@ -32,6 +36,20 @@ def merged(base, **sections):
     return raw
 
 
+def toml_text(raw):
+    """A raw case (sections of scalars and lists) as TOML text, for the tests that run the command line."""
+    def literal(value):
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if isinstance(value, str):
+            return '"' + value.replace('"', '\\"') + '"'
+        if isinstance(value, list):
+            return "[" + ", ".join(map(literal, value)) + "]"
+        return repr(value)
+    return "".join(f"[{section}]\n" + "".join(f"{key} = {literal(v)}\n" for key, v in values.items())
+                   for section, values in raw.items())
+
+
 def tank_case(**sections):
     """A closed tank case; keyword arguments are section tables merged over the defaults."""
     return validate(merged(TANK, **sections))
@@ -47,3 +65,20 @@ def martin_moyce_case(columns, **sph):
     a = MARTIN_MOYCE_A
     return tank_case(geometry={"length": 8 * a, "wall_height": 3 * a, "water_length": a, "water_height": 2 * a},
                      sph={"spacing": a / columns, **sph}, time={"end_time": 3.4 / (2 * 9.81 / a) ** 0.5})
+
+
+MPI_SCRIPTS = Path(__file__).parent / "mpi"
+# the launcher of the MPI that mpi4py was built against: the one set-up links into the virtual environment
+MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
+
+
+def mpirun(ranks, script, *args, timeout=600):
+    """Run tests/mpi/SCRIPT under mpiexec -n RANKS with this Python; returns the CompletedProcess."""
+    assert MPIEXEC, "mpiexec is not on PATH: run_scripts/setup_env.sh installs MPICH"
+    return subprocess.run([MPIEXEC, "-n", str(ranks), sys.executable, str(MPI_SCRIPTS / script), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def parsph_command(ranks, *args):
+    """The command line of `parsph ARGS...` under mpiexec -n RANKS."""
+    return [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "parsph.cli", *map(str, args)]

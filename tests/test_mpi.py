@@ -1,28 +1,18 @@
 """Two-rank runs under mpiexec against one-rank runs: same particles, forces, conservation, no hangs."""
 import json
-import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from helpers import TANK, merged
+from helpers import TANK, merged, mpirun, parsph_command
 
-MPI_SCRIPTS = Path(__file__).parent / "mpi"
-MPIEXEC = shutil.which("mpiexec")
 pytestmark = pytest.mark.mpi
 
 DAM_BREAK = merged(TANK, geometry={"length": 0.4, "water_length": 0.1}, sph={"spacing": 0.003},
                    time={"end_time": 1.0}, parallel={"rebalance_interval": 20, "check_interval": 10})
-
-
-def mpirun(ranks, script, *args, timeout=600):
-    assert MPIEXEC, "mpiexec is not on PATH: run_scripts/setup_env.sh installs MPICH"
-    return subprocess.run([MPIEXEC, "-n", str(ranks), sys.executable, str(MPI_SCRIPTS / script), *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout)
 
 
 def run_steps(tmp_path, ranks, case, steps=200):
@@ -115,8 +105,8 @@ diagnostics_interval = 0.005
     rows = {}
     for ranks in (1, 2):
         out = tmp_path / f"out{ranks}"
-        done = subprocess.run([MPIEXEC, "-n", str(ranks), sys.executable, "-m", "parsph.cli", "run", str(case),
-                               "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=600)
+        done = subprocess.run(parsph_command(ranks, "run", case, "--out", out, "--quiet"), capture_output=True,
+                              text=True, timeout=600)
         assert done.returncode == 0, done.stderr
         rows[ranks] = np.genfromtxt(out / "diagnostics.csv", delimiter=",", names=True)
         assert json.loads((out / "run.json").read_text())["ranks"] == ranks
