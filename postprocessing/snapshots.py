@@ -182,9 +182,12 @@ class Renderer:
         """Draw one snapshot (replacing the previous one) and return the image as an (H, W, 3) array."""
         pv = self.pv
         p = self.plotter
-        if len(snap["x"]):
-            water = pv.PolyData(np.column_stack([snap["x"], snap["y"], np.zeros(len(snap["x"]))]))
-            water["speed [m/s]"] = snap["speed"]
+        x0, x1, y0, y1 = self.bounds
+        pad = 0.05 * (x1 - x0)
+        inside = (snap["x"] > x0 - pad) & (snap["x"] < x1 + pad) & (snap["y"] > y0 - pad) & (snap["y"] < y1 + pad)
+        if inside.any():
+            water = pv.PolyData(np.column_stack([snap["x"][inside], snap["y"][inside], np.zeros(inside.sum())]))
+            water["speed [m/s]"] = snap["speed"][inside]
             p.add_mesh(water, scalars="speed [m/s]", cmap=self.cmap, clim=(0.0, self.vmax), name="water",
                        point_size=self.point_px, render_points_as_spheres=True, lighting=False,
                        scalar_bar_args=self.bar_args)
