@@ -10,9 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from plot_forces import centred_average, plot
+from plot_forces import IMPACT_FORCE, centred_average, plot
 
-IMPACT_FORCE = 0.5  # N/m: the first drag above this marks the impact
 WINDOW = 1.0  # s after impact over which the mean drag is taken
 
 
