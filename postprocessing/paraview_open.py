@@ -1,0 +1,166 @@
+"""Open a run in ParaView: particles.pvd (water coloured by speed) and walls.pvd (lines); optionally a screenshot.
+
+For ParaView's own Python (paraview.simple), not the venv:
+    PATH=/usr/bin:/bin pvbatch  postprocessing/paraview_open.py RUN_DIR [--time T] [--view flume|girder]
+                                [--screenshot out.png] [--size 1600 600] [--vmax M_PER_S] [--state run.pvsm]
+    PATH=/usr/bin:/bin pvpython postprocessing/paraview_open.py RUN_DIR      # interactive window
+    paraview --state=run.pvsm                                               # the GUI, after --state
+The water is the particles with kind == 0 (a Threshold on the point array `kind`), drawn as points
+coloured by the point array `speed` (Jet, 0 to --vmax or the data's range, colour bar "speed [m/s]");
+the walls are the line cells of walls.pvd in black. --time picks the output nearest that time (default:
+the first). --view girder centres a 2-D view on the girder (from run.json's geometry) instead of the
+whole flume. Reads only the run's output files.
+
+Written from the paraview.simple documentation (5.10/5.11 property names, with the older Threshold
+property as a fallback); it has not been run here, where no ParaView is installed.
+"""
+import argparse
+import json
+import os
+import sys
+
+try:
+    from paraview import simple as pvs
+except ImportError:
+    sys.exit("paraview_open.py needs ParaView's Python: run it with pvbatch or pvpython "
+             "(e.g. PATH=/usr/bin:/bin pvbatch postprocessing/paraview_open.py RUN_DIR)")
+
+
+def nearest(values, t):
+    return min(values, key=lambda v: abs(v - t)) if values else None
+
+
+def set_water_threshold(threshold):
+    """kind == 0: ParaView >= 5.10 has Lower/UpperThreshold, older versions ThresholdRange."""
+    threshold.Scalars = ["POINTS", "kind"]
+    try:
+        threshold.LowerThreshold = 0
+        threshold.UpperThreshold = 0
+        threshold.ThresholdMethod = "Between"
+    except AttributeError:
+        threshold.ThresholdRange = [0, 0]
+
+
+def girder_window(run_dir, margin=0.25):
+    """(cx, cy, half_height, width / height) of a window around the girder, from run.json; None without a girder."""
+    path = os.path.join(run_dir, "run.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        g = json.load(f)["case"]["geometry"]
+    if not g.get("girder"):
+        return None
+    x0, x1 = g["girder_x"] - margin, g["girder_x"] + g["girder_width"] + margin
+    y0, y1 = -0.02, g["girder_bottom"] + g["girder_depth"] + margin
+    return 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (y1 - y0), (x1 - x0) / (y1 - y0)
+
+
+def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
+    """Build the pipeline and the view; returns (view, time shown)."""
+    particles = pvs.OpenDataFile(os.path.join(run_dir, "particles.pvd"))
+    walls = pvs.OpenDataFile(os.path.join(run_dir, "walls.pvd"))
+    if particles is None or walls is None:
+        raise SystemExit(f"{run_dir}: cannot open particles.pvd / walls.pvd")
+    particles.UpdatePipelineInformation()
+    times = list(particles.TimestepValues) if particles.TimestepValues else []
+
+    view = pvs.GetActiveViewOrCreate("RenderView")
+    try:
+        view.UseColorPaletteForBackground = 0  # 5.10+: otherwise the palette overrides Background
+    except AttributeError:
+        pass
+    view.Background = [1.0, 1.0, 1.0]
+    view.OrientationAxesVisibility = 0
+    view.InteractionMode = "2D"
+
+    water = pvs.Threshold(registrationName="water", Input=particles)
+    set_water_threshold(water)
+    display = pvs.Show(water, view)
+    display.SetRepresentationType("Points")
+    display.PointSize = point_size
+    display.RenderPointsAsSpheres = 1
+    pvs.ColorBy(display, ("POINTS", "speed"))
+    lut = pvs.GetColorTransferFunction("speed")
+    lut.ApplyPreset("Jet", True)
+    display.SetScalarBarVisibility(view, True)
+    bar = pvs.GetScalarBar(lut, view)
+    bar.Title = "speed [m/s]"
+    bar.ComponentTitle = ""
+    bar.TitleColor = bar.LabelColor = [0.0, 0.0, 0.0]
+    try:
+        bar.Orientation = "Horizontal"
+        bar.WindowLocation = "Lower Center"  # 5.10+ spelling ("LowerCenter" before)
+    except Exception:  # noqa: BLE001 - placement is cosmetic
+        pass
+
+    wall_display = pvs.Show(walls, view)
+    wall_display.SetRepresentationType("Surface")
+    pvs.ColorBy(wall_display, None)
+    wall_display.AmbientColor = wall_display.DiffuseColor = [0.0, 0.0, 0.0]
+    wall_display.LineWidth = 3.0
+
+    scene = pvs.GetAnimationScene()
+    scene.UpdateAnimationUsingDataTimeSteps()
+    shown = nearest(times, time if time is not None else (times[0] if times else 0.0))
+    if shown is not None:
+        scene.AnimationTime = shown
+        view.ViewTime = shown
+    if vmax:
+        lut.RescaleTransferFunction(0.0, float(vmax))
+    else:
+        display.RescaleTransferFunctionToDataRange(False, True)
+
+    try:
+        label = pvs.AnnotateTime(registrationName="time")
+        label.Format = "t = {time:.3f} s"  # 5.10+ Python format; older versions took "t = %.3f s"
+        label_display = pvs.Show(label, view)
+        label_display.Color = [0.0, 0.0, 0.0]
+        label_display.WindowLocation = "Upper Left Corner"
+    except Exception:  # noqa: BLE001 - the label is a nicety, never a reason to fail
+        pass
+
+    view.CameraPosition = [0.0, 0.0, 10.0]
+    view.CameraFocalPoint = [0.0, 0.0, 0.0]
+    view.CameraViewUp = [0.0, 1.0, 0.0]
+    view.CameraParallelProjection = 1
+    pvs.ResetCamera(view)
+    window = girder_window(run_dir) if view_name == "girder" else None
+    if view_name == "girder" and window is None:
+        print(f"{run_dir}: no girder in run.json; showing the whole flume", file=sys.stderr)
+    if window:
+        cx, cy, half_height, _ = window
+        view.CameraPosition = [cx, cy, 10.0]
+        view.CameraFocalPoint = [cx, cy, 0.0]
+        view.CameraParallelScale = half_height
+    pvs.Render(view)
+    return view, shown
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run")
+    parser.add_argument("--time", type=float, help="simulated time [s] (nearest output; default the first)")
+    parser.add_argument("--view", default="flume", choices=["flume", "girder"])
+    parser.add_argument("--screenshot", help="save the view to this PNG and exit")
+    parser.add_argument("--size", type=int, nargs=2, default=None, metavar=("W", "H"),
+                        help="screenshot size [px] (default 1800 x 400 flume, 1200 x 800 girder)")
+    parser.add_argument("--vmax", type=float, help="top of the speed colour scale [m/s]")
+    parser.add_argument("--point-size", type=float, default=3.0, help="point size [px]")
+    parser.add_argument("--state", help="also save a ParaView state file (open with paraview --state=FILE)")
+    args = parser.parse_args(argv)
+    run_dir = os.path.abspath(args.run)
+    view, shown = open_run(run_dir, args.time, args.view, args.vmax, args.point_size)
+    if args.state:
+        pvs.SaveState(args.state)
+        print(args.state)
+    if args.screenshot:
+        size = args.size or ([1800, 400] if args.view == "flume" else [1200, 800])
+        view.ViewSize = size
+        pvs.SaveScreenshot(args.screenshot, view, ImageResolution=size, TransparentBackground=0)
+        print(f"{args.screenshot} (t = {shown} s)")
+    elif not args.state:
+        pvs.Interact(view)  # pvpython: an interactive window; close it to exit
+
+
+if __name__ == "__main__":
+    main()
