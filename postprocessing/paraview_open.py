@@ -3,6 +3,7 @@
 For ParaView's own Python (paraview.simple), not the venv:
     PATH=/usr/bin:/bin pvbatch  postprocessing/paraview_open.py RUN_DIR [--time T] [--view flume|girder]
                                 [--screenshot out.png] [--size 1600 600] [--vmax M_PER_S] [--state run.pvsm]
+    PATH=/usr/bin:/bin pvbatch  postprocessing/paraview_open.py RUN_DIR --count    # water per output, no view
     PATH=/usr/bin:/bin pvpython postprocessing/paraview_open.py RUN_DIR      # interactive window
     paraview --state=run.pvsm                                               # the GUI, after --state
 The water is the particles with kind == 0 (a Threshold on the point array `kind`), drawn as points
@@ -11,8 +12,11 @@ the walls are the line cells of walls.pvd in black. --time picks the output near
 the first). --view girder centres a 2-D view on the girder (from run.json's geometry) instead of the
 whole flume. Reads only the run's output files.
 
-Written from the paraview.simple documentation (5.10/5.11 property names, with the older Threshold
-property as a fallback); it has not been run here, where no ParaView is installed.
+Tested with Debian's ParaView 5.11 only as far as a machine without a display allows: reading both
+.pvd files and selecting the water (--count) run under pvbatch; anything that renders (the view, the
+time step, --screenshot, --state) aborts there for want of an X server, so those lines are written from
+the paraview.simple documentation and have not been run. Debian's build renders through X only: on a
+headless machine use xvfb-run, or a ParaView built with EGL/OSMesa (--force-offscreen-rendering).
 """
 import argparse
 import json
@@ -55,14 +59,32 @@ def girder_window(run_dir, margin=0.25):
     return 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (y1 - y0), (x1 - x0) / (y1 - y0)
 
 
-def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
-    """Build the pipeline and the view; returns (view, time shown)."""
+def open_sources(run_dir):
+    """The readers of particles.pvd and walls.pvd and the water (kind == 0) of the particles; their times."""
     particles = pvs.OpenDataFile(os.path.join(run_dir, "particles.pvd"))
     walls = pvs.OpenDataFile(os.path.join(run_dir, "walls.pvd"))
     if particles is None or walls is None:
         raise SystemExit(f"{run_dir}: cannot open particles.pvd / walls.pvd")
     particles.UpdatePipelineInformation()
     times = list(particles.TimestepValues) if particles.TimestepValues else []
+    water = pvs.Threshold(registrationName="water", Input=particles)
+    set_water_threshold(water)
+    return particles, water, walls, times
+
+
+def count_water(run_dir):
+    """[(time, water particles)] for every output: reads and filters only, renders nothing."""
+    _, water, _, times = open_sources(run_dir)
+    counts = []
+    for t in times or [0.0]:
+        water.UpdatePipeline(t)
+        counts.append((t, water.GetDataInformation().GetNumberOfPoints()))
+    return counts
+
+
+def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
+    """Build the pipeline and the view; returns (view, time shown)."""
+    particles, water, walls, times = open_sources(run_dir)
 
     view = pvs.GetActiveViewOrCreate("RenderView")
     try:
@@ -73,8 +95,6 @@ def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
     view.OrientationAxesVisibility = 0
     view.InteractionMode = "2D"
 
-    water = pvs.Threshold(registrationName="water", Input=particles)
-    set_water_threshold(water)
     display = pvs.Show(water, view)
     display.SetRepresentationType("Points")
     display.PointSize = point_size
@@ -95,7 +115,7 @@ def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
 
     wall_display = pvs.Show(walls, view)
     wall_display.SetRepresentationType("Surface")
-    pvs.ColorBy(wall_display, None)
+    wall_display.ColorArrayName = ["POINTS", ""]  # solid colour
     wall_display.AmbientColor = wall_display.DiffuseColor = [0.0, 0.0, 0.0]
     wall_display.LineWidth = 3.0
 
@@ -132,7 +152,9 @@ def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
         view.CameraPosition = [cx, cy, 10.0]
         view.CameraFocalPoint = [cx, cy, 0.0]
         view.CameraParallelScale = half_height
-    pvs.Render(view)
+    water.UpdatePipeline(shown if shown is not None else 0.0)
+    count = water.GetDataInformation().GetNumberOfPoints()
+    print(f"{run_dir}: t = {shown} s, {count} water particles shown")
     return view, shown
 
 
@@ -147,8 +169,14 @@ def main(argv=None):
     parser.add_argument("--vmax", type=float, help="top of the speed colour scale [m/s]")
     parser.add_argument("--point-size", type=float, default=3.0, help="point size [px]")
     parser.add_argument("--state", help="also save a ParaView state file (open with paraview --state=FILE)")
+    parser.add_argument("--count", action="store_true",
+                        help="only print the water particles of every output (no view: works without a display)")
     args = parser.parse_args(argv)
     run_dir = os.path.abspath(args.run)
+    if args.count:
+        for t, n in count_water(run_dir):
+            print(f"t = {t:.9g} s: {n} water particles")
+        return
     view, shown = open_run(run_dir, args.time, args.view, args.vmax, args.point_size)
     if args.state:
         pvs.SaveState(args.state)
@@ -156,9 +184,11 @@ def main(argv=None):
     if args.screenshot:
         size = args.size or ([1800, 400] if args.view == "flume" else [1200, 800])
         view.ViewSize = size
+        pvs.Render(view)
         pvs.SaveScreenshot(args.screenshot, view, ImageResolution=size, TransparentBackground=0)
         print(f"{args.screenshot} (t = {shown} s)")
     elif not args.state:
+        pvs.Render(view)
         pvs.Interact(view)  # pvpython: an interactive window; close it to exit
 
 

@@ -1,0 +1,234 @@
+"""The post-processing scripts on a run directory in the output layout of `parsph run`.
+
+The run is synthetic (tests/run_fixture.py: write_fixture_run) until the HDF5/VTK writer of issue 5 lands;
+swapping `write_fixture_run` for a short real run is all these tests need.
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from run_fixture import FRONT_SPEED, GEOMETRY, OUTPUT_TIMES, write_fixture_run
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "postprocessing"))
+
+import animate  # noqa: E402
+import case_reference  # noqa: E402
+import plot_forces  # noqa: E402
+import report  # noqa: E402
+import snapshots  # noqa: E402
+
+from parsph.config import CaseError, validate  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """One run shared by the tests that only read it."""
+    return write_fixture_run(tmp_path_factory.mktemp("fixture") / "run")
+
+
+def frames_of(path):
+    """Every frame of an image file as an (H, W, 3) uint8 array."""
+    with Image.open(path) as image:
+        frames = []
+        for i in range(getattr(image, "n_frames", 1)):
+            image.seek(i)
+            frames.append(np.asarray(image.convert("RGB")))
+    return frames
+
+
+def assert_picture(path, min_colours=3):
+    """A non-empty image file whose pixels are not all one colour (in every frame)."""
+    path = Path(path)
+    assert path.exists() and path.stat().st_size > 0, path
+    for frame in frames_of(path):
+        colours = np.unique(frame.reshape(-1, 3), axis=0)
+        assert len(colours) >= min_colours, f"{path}: only {len(colours)} colour(s)"
+
+
+def test_snapshots_write_flume_and_girder_views_from_the_nearest_files(run_dir, tmp_path):
+    snapshots.main([str(run_dir), "--times", "0.75", "1.6", "--out-dir", str(tmp_path), "--width", "800"])
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["snapshot_t0.800_flume.png", "snapshot_t0.800_girder.png",
+                     "snapshot_t1.600_flume.png", "snapshot_t1.600_girder.png"]
+    for name in names:
+        assert_picture(tmp_path / name)
+    # water coloured by speed: the speeds differ across the flow, so many colours besides white and black
+    frame = frames_of(tmp_path / "snapshot_t1.600_flume.png")[0]
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 20
+
+
+def test_girder_view_skipped_without_a_girder_and_window_around_it():
+    case = {"geometry": dict(GEOMETRY)}
+    x0, x1, y0, y1 = snapshots.views_for(case, ["flume", "girder"])["girder"]
+    assert x0 < GEOMETRY["girder_x"] and x1 > GEOMETRY["girder_x"] + GEOMETRY["girder_width"]
+    assert y0 <= 0 and y1 > GEOMETRY["girder_bottom"] + GEOMETRY["girder_depth"]
+    case["geometry"]["girder"] = False
+    assert list(snapshots.views_for(case, ["flume", "girder"])) == ["flume"]
+
+
+def test_snapshot_reads_water_and_walls_of_the_layout(run_dir):
+    times = [t for t, _ in snapshots.output_files(run_dir)]
+    assert times == list(OUTPUT_TIMES)
+    snap = snapshots.read_snapshot(run_dir / "particles" / "particles_000004.h5")
+    assert snap["time"] == OUTPUT_TIMES[4] and snap["body_names"] == ["walls", "gate", "girder"]
+    assert len(snap["x"]) == len(snap["speed"]) > 100 and snap["speed"].max() > 1.0
+    assert (snap["body"] == 2).sum() == 4  # the girder's four faces
+
+
+def test_animation_is_a_gif_with_one_frame_per_output(run_dir, tmp_path):
+    out = tmp_path / "bore.gif"
+    animate.main([str(run_dir), "--out", str(out), "--width", "500"])
+    assert_picture(out)
+    frames = frames_of(out)
+    assert len(frames) == len(OUTPUT_TIMES)
+    assert not np.array_equal(frames[0], frames[-1])
+
+
+def test_animate_runs_as_a_script(run_dir, tmp_path):
+    out = tmp_path / "flume.gif"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, str(ROOT / "postprocessing" / "animate.py"), str(run_dir), "--view", "flume",
+                    "--every", "2", "--width", "400", "--out", str(out)], check=True, env=env, capture_output=True)
+    assert len(frames_of(out)) == 3
+    assert_picture(out)
+
+
+def test_bore_arrival_and_peaks_of_the_average(run_dir):
+    s = plot_forces.summarise_forces(run_dir)
+    arrival = GEOMETRY["girder_x"] / FRONT_SPEED  # where the fixture's made-up force starts
+    assert s["arrival_from"] == "force" and abs(s["impact_time_s"] - arrival) <= 0.002
+    assert s["front_arrival_time_s"] == pytest.approx(1.08)  # first diagnostics row with front_x >= 1.5 m
+    t, fx, fy = plot_forces.read_forces(run_dir)
+    average = plot_forces.centred_average(t, fx, 0.1)
+    assert s["drag_avg_max"] == (pytest.approx(average.max()), pytest.approx(t[np.argmax(average)]))
+    assert arrival < s["drag_avg_max"][1] < arrival + 0.2
+    lift = plot_forces.centred_average(t, fy, 0.1)
+    assert s["lift_avg_min"][0] == pytest.approx(lift.min()) and s["lift_avg_max"][0] == pytest.approx(lift.max())
+
+
+def test_arrival_falls_back_on_the_surge_front(tmp_path):
+    run = write_fixture_run(tmp_path / "quiet", vtk=False)
+    forces = np.genfromtxt(run / "forces.csv", delimiter=",", skip_header=1)
+    forces[:, 1:] = 0.1  # below the threshold throughout
+    header = (run / "forces.csv").read_text().splitlines()[0]
+    np.savetxt(run / "forces.csv", forces, delimiter=",", header=header, comments="", fmt="%.9g")
+    s = plot_forces.summarise_forces(run)
+    assert s["impact_time_s"] is None and s["arrival_from"] == "front_x"
+    assert s["arrival_time_s"] == pytest.approx(1.08)
+
+
+def test_plot_forces_one_run_and_several(run_dir, tmp_path):
+    one, several = tmp_path / "one.png", tmp_path / "several.png"
+    plot_forces.main([str(run_dir), "--out", str(one)])
+    plot_forces.main([str(run_dir), str(run_dir), "--out", str(several), "--window", "0.05"])
+    assert_picture(one)
+    assert_picture(several)
+
+
+def test_report_links_every_image_it_names_and_each_exists(tmp_path):
+    run = write_fixture_run(tmp_path / "run")
+    md, page = report.write_report(run, animation=True)
+    text = md.read_text()
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    named = set(re.findall(r"[\w./-]+\.(?:png|gif)", text))
+    assert set(linked) == named  # every image file the page mentions is embedded
+    assert "forces.png" in linked and "animation_girder.gif" in linked
+    assert {Path(p).name for p in linked if "snapshots/" in p} >= {"snapshot_t1.200_flume.png",
+                                                                  "snapshot_t1.200_girder.png"}
+    for link in linked:
+        assert not Path(link).is_absolute()
+        assert_picture(md.parent / link)
+    assert sorted(re.findall(r'<img src="([^"]+)"', page.read_text())) == sorted(linked)
+    # the numbers it reports
+    peak, when = plot_forces.summarise_forces(run)["drag_avg_max"]
+    assert f"| {peak:.2f} |" in text and f"{when:.3f}" in text
+    assert "| ranks x Numba threads | 2 x 1 |" in text and "| steps | 32000 |" in text
+
+
+def test_readme_case_reference_is_the_generated_text():
+    readme = (ROOT / "README.md").read_text()
+    assert case_reference.section_of(readme) == case_reference.reference().strip("\n"), \
+        "README.md is out of date: python postprocessing/case_reference.py --write README.md"
+
+
+def _parser_keys(raw, section):
+    """The keys the parser accepts in `section`, from its own unknown-key message."""
+    raw = {k: dict(v) for k, v in raw.items()}
+    raw.setdefault(section, {})["no_such_key"] = 1
+    with pytest.raises(CaseError) as error:
+        validate(raw)
+    return set(re.search(r"known: (.*)$", str(error.value)).group(1).split(", "))
+
+
+def test_readme_lists_every_key_the_parser_accepts():
+    readme = case_reference.section_of((ROOT / "README.md").read_text())
+    listed = {}
+    for heading, body in re.findall(r"^### (.+?)\n(.*?)(?=^### |\Z)", readme, flags=re.M | re.S):
+        listed[heading] = set(re.findall(r"^\| `(\w+)` \|", body, flags=re.M))
+    minimal = {"case": {"name": "x"}, "sph": {"spacing": 0.01}, "time": {"end_time": 1.0}}
+    tank = {"type": "tank", "length": 1.0, "wall_height": 0.5, "water_length": 0.5, "water_height": 0.2}
+    with pytest.raises(CaseError) as error:
+        validate({**minimal, "no_such_section": {}, "geometry": tank})
+    sections = re.search(r"known: (.*)$", str(error.value)).group(1).split(", ")
+    with pytest.raises(CaseError) as error:
+        validate({**minimal, "geometry": {"type": "no_such_type"}})
+    types = re.findall(r"'(\w+)'", str(error.value).split("must be one of", 1)[1])
+    assert set(types) == {"tank", "flume"}
+    for kind in types:
+        geometry = tank if kind == "tank" else {"type": "flume"}
+        assert listed.get(f'[geometry] with type = "{kind}"') == _parser_keys({**minimal, "geometry": geometry},
+                                                                              "geometry")
+    for section in sections:
+        if section != "geometry":
+            assert listed.get(f"[{section}]") == _parser_keys({**minimal, "geometry": tank}, section), section
+    assert len(listed) == len(sections) - 1 + len(types)
+
+
+def test_case_reference_write_replaces_only_the_marked_text(tmp_path):
+    path = tmp_path / "README.md"
+    path.write_text(f"# title\nbefore\n{case_reference.START}\nold text\n{case_reference.END}\nafter\n")
+    case_reference.main(["--write", str(path)])
+    text = path.read_text()
+    assert text.startswith("# title\nbefore\n") and text.endswith(f"{case_reference.END}\nafter\n")
+    assert "old text" not in text and "| `xsph_eps` |" in text
+    result = subprocess.run([sys.executable, str(ROOT / "postprocessing" / "case_reference.py"), "--check",
+                             str(path)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    path.write_text(text.replace("| `xsph_eps` |", "| `eps` |"))
+    assert case_reference.main(["--check", str(path)]) == 1
+
+
+def test_paraview_script_compiles():
+    source = (ROOT / "postprocessing" / "paraview_open.py").read_text()
+    compile(source, "paraview_open.py", "exec")
+
+
+PVBATCH = shutil.which("pvbatch", path="/usr/bin:/bin")
+
+
+@pytest.mark.skipif(PVBATCH is None, reason="no ParaView (pvbatch)")
+def test_paraview_reads_the_pvd_series_and_selects_the_water(run_dir):
+    result = subprocess.run([PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir), "--count"],
+                            env={**os.environ, "PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    counts = [(float(t), int(n)) for t, n in re.findall(r"t = (\S+) s: (\d+) water", result.stdout)]
+    expected = [(t, len(snapshots.read_snapshot(p)["x"])) for t, p in snapshots.output_files(run_dir)]
+    assert counts == expected
+
+
+@pytest.mark.skipif(PVBATCH is None or not os.environ.get("DISPLAY"),
+                    reason="needs ParaView (pvbatch) and an X display (Debian's build renders through X)")
+def test_paraview_screenshot(run_dir, tmp_path):
+    out = tmp_path / "paraview.png"
+    subprocess.run([PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir), "--time", "1.2",
+                    "--screenshot", str(out)], check=True, env={**os.environ, "PATH": "/usr/bin:/bin"},
+                   capture_output=True, timeout=120)
+    assert_picture(out)
