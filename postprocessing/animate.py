@@ -42,7 +42,7 @@ def write_gif(frames, out, fps):
 
 
 def animate(run_dir, out=None, view="girder", fps=10, tmin=None, tmax=None, every=1, vmax=None, width=900,
-            zoom_margin=0.25, cmap="jet"):
+            zoom_margin=None, cmap="jet"):
     """Render the frames and write the GIF; returns its Path."""
     run_dir = Path(run_dir)
     files = [(t, p) for t, p in output_files(run_dir)
@@ -75,7 +75,8 @@ def main(argv=None):
     parser.add_argument("--every", type=int, default=1, help="use every N-th output file")
     parser.add_argument("--vmax", type=float, help="top of the speed colour scale [m/s] (default: the run's max)")
     parser.add_argument("--width", type=int, default=900, help="frame width [px]")
-    parser.add_argument("--zoom-margin", type=float, default=0.25, help="girder view: metres around the girder")
+    parser.add_argument("--zoom-margin", type=float, help="girder view: metres around the girder "
+                        "(default 2.5 girder widths either side)")
     parser.add_argument("--cmap", default="jet")
     args = parser.parse_args(argv)
     print(animate(args.run, args.out, args.view, args.fps, args.tmin, args.tmax, args.every, args.vmax,

@@ -45,8 +45,10 @@ def set_water_threshold(threshold):
         threshold.ThresholdRange = [0, 0]
 
 
-def girder_window(run_dir, margin=0.25):
-    """(cx, cy, half_height, width / height) of a window around the girder, from run.json; None without a girder."""
+def girder_window(run_dir, margin=None):
+    """(cx, cy, half_height, width / height) of a window around the girder, from run.json; None without a
+    girder. The window of snapshots.zoom_bounds: `margin` metres around it, or by default 2.5 girder
+    widths either side and twice its top's height (or 1.5 widths) above it."""
     path = os.path.join(run_dir, "run.json")
     if not os.path.exists(path):
         return None
@@ -54,8 +56,11 @@ def girder_window(run_dir, margin=0.25):
         g = json.load(f)["case"]["geometry"]
     if not g.get("girder"):
         return None
-    x0, x1 = g["girder_x"] - margin, g["girder_x"] + g["girder_width"] + margin
-    y0, y1 = -0.02, g["girder_bottom"] + g["girder_depth"] + margin
+    width, top = g["girder_width"], g["girder_bottom"] + g["girder_depth"]
+    side = 2.5 * width if margin is None else margin
+    above = max(2 * top, 1.5 * width) if margin is None else margin
+    x0, x1 = g["girder_x"] - side, g["girder_x"] + width + side
+    y0, y1 = -0.02 * (x1 - x0), top + above
     return 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (y1 - y0), (x1 - x0) / (y1 - y0)
 
 

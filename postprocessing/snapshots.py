@@ -93,16 +93,21 @@ def domain_bounds(case, snap=None):
     return pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max()
 
 
-def zoom_bounds(case, margin=0.25):
-    """A window around the girder: `margin` metres up- and downstream and above its top, down to the bed."""
+def zoom_bounds(case, margin=None):
+    """A window around the girder, down to the bed: `margin` metres up- and downstream and above its top,
+    or by default 2.5 girder widths either side and up to its top plus twice its top's height (or 1.5
+    widths, if more) above the bed: (x0 - 0.25, x1 + 0.25, ., 0.24) m for the paper's 0.10 m girder."""
     box = girder_box(case)
     if box is None:
         return None
     x0, x1, _, y1 = box
-    return x0 - margin, x1 + margin, -0.02, y1 + margin
+    width = x1 - x0
+    side = 2.5 * width if margin is None else margin
+    above = max(2 * y1, 1.5 * width) if margin is None else margin
+    return x0 - side, x1 + side, -0.02 * (width + 2 * side), y1 + above
 
 
-def views_for(case, views, zoom_margin=0.25):
+def views_for(case, views, zoom_margin=None):
     """{view name: bounds} for the requested views that exist for this case."""
     out = {}
     for view in views:
@@ -123,6 +128,15 @@ def speed_limit(snaps):
     """A shared colour-scale top: the largest water speed in `snaps` rounded up to 0.5 m/s (at least 0.5)."""
     top = max((float(s["speed"].max()) for s in snaps if len(s["speed"])), default=0.0)
     return max(0.5, math.ceil(top / 0.5) * 0.5)
+
+
+def colour_bar_labels(vmax):
+    """Label count and format putting the colour bar's labels on round speeds from 0 to vmax."""
+    for step in (0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0):
+        n = vmax / step
+        if n <= 8 and abs(n - round(n)) < 1e-9:
+            return {"n_labels": int(round(n)) + 1, "fmt": "%.2f" if step == 0.25 else "%.1f"}
+    return {"n_labels": 5, "fmt": "%.2f"}
 
 
 class Renderer:
@@ -152,8 +166,8 @@ class Renderer:
         self.point_px = max(2.0, (spacing or 0.0) / self.metres_per_px)
         self.vmax, self.cmap, self.title_prefix = vmax, cmap, title_prefix
         self.bar_args = {"title": "", "vertical": False, "position_x": 0.3, "position_y": 12 / height,
-                         "width": 0.4, "height": 60 / height, "color": "black", "fmt": "%.1f",
-                         "n_labels": 5, "label_font_size": 14}
+                         "width": 0.4, "height": 60 / height, "color": "black",
+                         "label_font_size": 14, **colour_bar_labels(vmax)}
         self.plotter.add_text("speed [m/s]", position=(max(0, int(0.3 * width) - 150), 22), font_size=11, color="black")
         self._x_axis()
 
@@ -224,7 +238,7 @@ def snapshot_name(time, view):
 
 
 def render_snapshots(run_dir, times=None, out_dir=None, views=("flume", "girder"), vmax=None, width=1600,
-                     zoom_margin=0.25, cmap="jet"):
+                     zoom_margin=None, cmap="jet"):
     """Write the PNGs for `times` (nearest outputs; None: six spread over the run). Returns [Path]."""
     run_dir = Path(run_dir)
     out_dir = Path(out_dir) if out_dir else run_dir / "snapshots"
@@ -255,7 +269,8 @@ def main(argv=None):
     parser.add_argument("--out-dir", help="directory for the PNGs (default RUN_DIR/snapshots)")
     parser.add_argument("--vmax", type=float, help="top of the speed colour scale [m/s]")
     parser.add_argument("--width", type=int, default=1600, help="image width of the flume view [px]")
-    parser.add_argument("--zoom-margin", type=float, default=0.25, help="girder view: metres around the girder")
+    parser.add_argument("--zoom-margin", type=float, help="girder view: metres around the girder "
+                        "(default 2.5 girder widths either side, see zoom_bounds)")
     parser.add_argument("--cmap", default="jet", help="matplotlib colour map of the speed")
     args = parser.parse_args(argv)
     for path in render_snapshots(args.run, args.times, args.out_dir, args.views, args.vmax, args.width,
