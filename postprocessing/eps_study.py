@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from plot_forces import IMPACT_FORCE, centred_average, plot
+from plot_forces import centred_average, impact_time, plot
 
 WINDOW = 1.0  # s after impact over which the mean drag is taken
 
@@ -21,8 +21,8 @@ def summarise(run_dir):
     diag = np.genfromtxt(run_dir / "diagnostics.csv", delimiter=",", names=True)
     case = json.loads((run_dir / "run.json").read_text())["case"]
     t, fx = forces["t_s"], forces["Fx_Nm"]
-    hit = np.flatnonzero(fx > IMPACT_FORCE)
-    impact = float(t[hit[0]]) if len(hit) else float("nan")
+    impact = impact_time(t, fx)  # the bore's arrival as plot_forces marks it: first |Fx| above 0.5 N/m
+    impact = float("nan") if impact is None else impact
     before = (diag["t"] >= impact - 0.2) & (diag["t"] <= impact)
     during = (t >= impact) & (t <= impact + WINDOW)
     over = np.flatnonzero(diag["n_over_girder"] > 0)
