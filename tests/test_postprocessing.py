@@ -1,8 +1,11 @@
 """The post-processing scripts on a run directory in the output layout of `parsph run`.
 
-The run is synthetic (tests/run_fixture.py: write_fixture_run) until the HDF5/VTK writer of issue 5 lands;
-swapping `write_fixture_run` for a short real run is all these tests need.
+The run is synthetic (tests/run_fixture.py: write_fixture_run, called once in the `run_dir` fixture below)
+until the HDF5/VTK writer of issue 5 lands. The tests take their expectations from the run's own files
+(output times, forces, diagnostics, run.json), so swapping that one call for a short real `parsph run` of
+a flume with a girder and particle output is all they need; tests that need a changed run copy it first.
 """
+import json
 import os
 import re
 import shutil
@@ -14,7 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from run_fixture import FRONT_SPEED, GEOMETRY, OUTPUT_TIMES, write_fixture_run
+from run_fixture import GEOMETRY, write_fixture_run
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "postprocessing"))
@@ -30,8 +33,23 @@ from parsph.config import CaseError, validate  # noqa: E402
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    """One run shared by the tests that only read it."""
+    """One run shared by the tests; they never write into it (a test that needs a changed run copies it).
+
+    The synthetic run, or a copy of the run directory in $PARSPH_TEST_RUN (a real `parsph run` of a flume
+    with a girder and particle output) to check the scripts on real files."""
+    real = os.environ.get("PARSPH_TEST_RUN")
+    if real:
+        return copy_run(Path(real), tmp_path_factory.mktemp("real") / "run")
     return write_fixture_run(tmp_path_factory.mktemp("fixture") / "run")
+
+
+def copy_run(run_dir, dest):
+    shutil.copytree(run_dir, dest)
+    return dest
+
+
+def output_times(run_dir):
+    return [t for t, _ in snapshots.output_files(run_dir)]
 
 
 def frames_of(path):
@@ -54,14 +72,16 @@ def assert_picture(path, min_colours=3):
 
 
 def test_snapshots_write_flume_and_girder_views_from_the_nearest_files(run_dir, tmp_path):
-    snapshots.main([str(run_dir), "--times", "0.75", "1.6", "--out-dir", str(tmp_path), "--width", "800"])
+    times = output_times(run_dir)
+    asked = [times[len(times) // 2] - 0.3 * (times[1] - times[0]), times[-1]]  # off an output time, and the last
+    snapshots.main([str(run_dir), "--times", *map(str, asked), "--out-dir", str(tmp_path), "--width", "800"])
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["snapshot_t0.800_flume.png", "snapshot_t0.800_girder.png",
-                     "snapshot_t1.600_flume.png", "snapshot_t1.600_girder.png"]
+    expected = [times[len(times) // 2], times[-1]]
+    assert names == sorted(snapshots.snapshot_name(t, v) for t in expected for v in ("flume", "girder"))
     for name in names:
         assert_picture(tmp_path / name)
     # water coloured by speed: the speeds differ across the flow, so many colours besides white and black
-    frame = frames_of(tmp_path / "snapshot_t1.600_flume.png")[0]
+    frame = frames_of(tmp_path / snapshots.snapshot_name(times[-1], "flume"))[0]
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 20
 
 
@@ -75,12 +95,13 @@ def test_girder_view_skipped_without_a_girder_and_window_around_it():
 
 
 def test_snapshot_reads_water_and_walls_of_the_layout(run_dir):
-    times = [t for t, _ in snapshots.output_files(run_dir)]
-    assert times == list(OUTPUT_TIMES)
-    snap = snapshots.read_snapshot(run_dir / "particles" / "particles_000004.h5")
-    assert snap["time"] == OUTPUT_TIMES[4] and snap["body_names"] == ["walls", "gate", "girder"]
-    assert len(snap["x"]) == len(snap["speed"]) > 100 and snap["speed"].max() > 1.0
-    assert (snap["body"] == 2).sum() == 4  # the girder's four faces
+    times = output_times(run_dir)
+    assert len(times) >= 3 and times == sorted(times)
+    t, path = snapshots.output_files(run_dir)[-1]
+    snap = snapshots.read_snapshot(path)
+    assert snap["time"] == t and "girder" in snap["body_names"]
+    assert len(snap["x"]) == len(snap["speed"]) > 100 and snap["speed"].max() > 0.1
+    assert (snap["body"] == snap["body_names"].index("girder")).sum() == 4  # the girder's four faces
 
 
 def test_animation_is_a_gif_with_one_frame_per_output(run_dir, tmp_path):
@@ -88,7 +109,7 @@ def test_animation_is_a_gif_with_one_frame_per_output(run_dir, tmp_path):
     animate.main([str(run_dir), "--out", str(out), "--width", "500"])
     assert_picture(out)
     frames = frames_of(out)
-    assert len(frames) == len(OUTPUT_TIMES)
+    assert len(frames) == len(output_times(run_dir))
     assert not np.array_equal(frames[0], frames[-1])
 
 
@@ -97,16 +118,25 @@ def test_animate_runs_as_a_script(run_dir, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_NUM_THREADS": "1"}
     subprocess.run([sys.executable, str(ROOT / "postprocessing" / "animate.py"), str(run_dir), "--view", "flume",
                     "--every", "2", "--width", "400", "--out", str(out)], check=True, env=env, capture_output=True)
-    assert len(frames_of(out)) == 3
+    assert len(frames_of(out)) == len(output_times(run_dir)[::2])
     assert_picture(out)
+
+
+def front_reaches_girder(run_dir):
+    """First diagnostics time with front_x at the girder's upstream face."""
+    diag = np.genfromtxt(run_dir / "diagnostics.csv", delimiter=",", names=True)
+    girder_x = json.loads((run_dir / "run.json").read_text())["case"]["geometry"]["girder_x"]
+    return diag["t"][np.argmax(diag["front_x"] >= girder_x)]
 
 
 def test_bore_arrival_and_peaks_of_the_average(run_dir):
     s = plot_forces.summarise_forces(run_dir)
-    arrival = GEOMETRY["girder_x"] / FRONT_SPEED  # where the fixture's made-up force starts
-    assert s["arrival_from"] == "force" and abs(s["impact_time_s"] - arrival) <= 0.002
-    assert s["front_arrival_time_s"] == pytest.approx(1.08)  # first diagnostics row with front_x >= 1.5 m
     t, fx, fy = plot_forces.read_forces(run_dir)
+    arrival = t[np.argmax(np.abs(fx) > plot_forces.IMPACT_FORCE)]
+    assert s["arrival_from"] == "force" and s["impact_time_s"] == s["arrival_time_s"] == arrival
+    assert np.all(np.abs(fx[t < arrival]) <= plot_forces.IMPACT_FORCE)
+    assert s["front_arrival_time_s"] == front_reaches_girder(run_dir)
+    assert abs(s["front_arrival_time_s"] - arrival) < 0.05  # the front reaches the girder as the load starts
     average = plot_forces.centred_average(t, fx, 0.1)
     assert s["drag_avg_max"] == (pytest.approx(average.max()), pytest.approx(t[np.argmax(average)]))
     assert arrival < s["drag_avg_max"][1] < arrival + 0.2
@@ -114,15 +144,15 @@ def test_bore_arrival_and_peaks_of_the_average(run_dir):
     assert s["lift_avg_min"][0] == pytest.approx(lift.min()) and s["lift_avg_max"][0] == pytest.approx(lift.max())
 
 
-def test_arrival_falls_back_on_the_surge_front(tmp_path):
-    run = write_fixture_run(tmp_path / "quiet", vtk=False)
+def test_arrival_falls_back_on_the_surge_front(run_dir, tmp_path):
+    run = copy_run(run_dir, tmp_path / "quiet")
     forces = np.genfromtxt(run / "forces.csv", delimiter=",", skip_header=1)
     forces[:, 1:] = 0.1  # below the threshold throughout
     header = (run / "forces.csv").read_text().splitlines()[0]
     np.savetxt(run / "forces.csv", forces, delimiter=",", header=header, comments="", fmt="%.9g")
     s = plot_forces.summarise_forces(run)
     assert s["impact_time_s"] is None and s["arrival_from"] == "front_x"
-    assert s["arrival_time_s"] == pytest.approx(1.08)
+    assert s["arrival_time_s"] == front_reaches_girder(run)
 
 
 def test_plot_forces_one_run_and_several(run_dir, tmp_path):
@@ -133,16 +163,19 @@ def test_plot_forces_one_run_and_several(run_dir, tmp_path):
     assert_picture(several)
 
 
-def test_report_links_every_image_it_names_and_each_exists(tmp_path):
-    run = write_fixture_run(tmp_path / "run")
+def test_report_links_every_image_it_names_and_each_exists(run_dir, tmp_path):
+    run = copy_run(run_dir, tmp_path / "run")
     md, page = report.write_report(run, animation=True)
     text = md.read_text()
     linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
     named = set(re.findall(r"[\w./-]+\.(?:png|gif)", text))
     assert set(linked) == named  # every image file the page mentions is embedded
     assert "forces.png" in linked and "animation_girder.gif" in linked
-    assert {Path(p).name for p in linked if "snapshots/" in p} >= {"snapshot_t1.200_flume.png",
-                                                                  "snapshot_t1.200_girder.png"}
+    # a flume and a girder view at the output nearest each default instant (arrival, force peaks, 1.6 s)
+    shown = {t for t, _ in snapshots.nearest_outputs(snapshots.output_files(run),
+                                                      report.default_times(plot_forces.summarise_forces(run)))}
+    assert {p for p in linked if p.startswith("snapshots/")} == {
+        f"snapshots/{snapshots.snapshot_name(t, v)}" for t in shown for v in ("flume", "girder")}
     for link in linked:
         assert not Path(link).is_absolute()
         assert_picture(md.parent / link)
@@ -150,7 +183,9 @@ def test_report_links_every_image_it_names_and_each_exists(tmp_path):
     # the numbers it reports
     peak, when = plot_forces.summarise_forces(run)["drag_avg_max"]
     assert f"| {peak:.2f} |" in text and f"{when:.3f}" in text
-    assert "| ranks x Numba threads | 2 x 1 |" in text and "| steps | 32000 |" in text
+    record = json.loads((run / "run.json").read_text())
+    assert f"| ranks x Numba threads | {record['ranks']} x {record['numba_threads']} |" in text
+    assert f"| steps | {record['steps']} |" in text
 
 
 def test_readme_case_reference_is_the_generated_text():
@@ -221,7 +256,8 @@ def test_paraview_reads_the_pvd_series_and_selects_the_water(run_dir):
     assert result.returncode == 0, result.stderr[-2000:]
     counts = [(float(t), int(n)) for t, n in re.findall(r"t = (\S+) s: (\d+) water", result.stdout)]
     expected = [(t, len(snapshots.read_snapshot(p)["x"])) for t, p in snapshots.output_files(run_dir)]
-    assert counts == expected
+    assert [n for _, n in counts] == [n for _, n in expected]
+    assert [t for t, _ in counts] == pytest.approx([t for t, _ in expected], abs=1e-9)  # .pvd times are rounded
 
 
 @pytest.mark.skipif(PVBATCH is None or not os.environ.get("DISPLAY"),
