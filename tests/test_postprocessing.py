@@ -1,0 +1,270 @@
+"""The post-processing scripts on a run directory in the output layout of `parsph run`.
+
+The run is synthetic (tests/run_fixture.py: write_fixture_run, called once in the `run_dir` fixture below)
+until the HDF5/VTK writer of issue 5 lands. The tests take their expectations from the run's own files
+(output times, forces, diagnostics, run.json), so swapping that one call for a short real `parsph run` of
+a flume with a girder and particle output is all they need; tests that need a changed run copy it first.
+"""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from run_fixture import GEOMETRY, write_fixture_run
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "postprocessing"))
+
+import animate  # noqa: E402
+import case_reference  # noqa: E402
+import plot_forces  # noqa: E402
+import report  # noqa: E402
+import snapshots  # noqa: E402
+
+from parsph.config import CaseError, validate  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """One run shared by the tests; they never write into it (a test that needs a changed run copies it).
+
+    The synthetic run, or a copy of the run directory in $PARSPH_TEST_RUN (a real `parsph run` of a flume
+    with a girder and particle output) to check the scripts on real files."""
+    real = os.environ.get("PARSPH_TEST_RUN")
+    if real:
+        return copy_run(Path(real), tmp_path_factory.mktemp("real") / "run")
+    return write_fixture_run(tmp_path_factory.mktemp("fixture") / "run")
+
+
+def copy_run(run_dir, dest):
+    shutil.copytree(run_dir, dest)
+    return dest
+
+
+def output_times(run_dir):
+    return [t for t, _ in snapshots.output_files(run_dir)]
+
+
+def frames_of(path):
+    """Every frame of an image file as an (H, W, 3) uint8 array."""
+    with Image.open(path) as image:
+        frames = []
+        for i in range(getattr(image, "n_frames", 1)):
+            image.seek(i)
+            frames.append(np.asarray(image.convert("RGB")))
+    return frames
+
+
+def assert_picture(path, min_colours=3):
+    """A non-empty image file whose pixels are not all one colour (in every frame)."""
+    path = Path(path)
+    assert path.exists() and path.stat().st_size > 0, path
+    for frame in frames_of(path):
+        colours = np.unique(frame.reshape(-1, 3), axis=0)
+        assert len(colours) >= min_colours, f"{path}: only {len(colours)} colour(s)"
+
+
+def test_snapshots_write_flume_and_girder_views_from_the_nearest_files(run_dir, tmp_path):
+    times = output_times(run_dir)
+    asked = [times[len(times) // 2] - 0.3 * (times[1] - times[0]), times[-1]]  # off an output time, and the last
+    snapshots.main([str(run_dir), "--times", *map(str, asked), "--out-dir", str(tmp_path), "--width", "800"])
+    names = sorted(p.name for p in tmp_path.iterdir())
+    expected = [times[len(times) // 2], times[-1]]
+    assert names == sorted(snapshots.snapshot_name(t, v) for t in expected for v in ("flume", "girder"))
+    for name in names:
+        assert_picture(tmp_path / name)
+    # water coloured by speed: the speeds differ across the flow, so many colours besides white and black
+    frame = frames_of(tmp_path / snapshots.snapshot_name(times[-1], "flume"))[0]
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 20
+
+
+def test_girder_view_skipped_without_a_girder_and_window_around_it():
+    case = {"geometry": dict(GEOMETRY)}
+    x0, x1, y0, y1 = snapshots.views_for(case, ["flume", "girder"])["girder"]
+    assert x0 < GEOMETRY["girder_x"] and x1 > GEOMETRY["girder_x"] + GEOMETRY["girder_width"]
+    assert y0 <= 0 and y1 > GEOMETRY["girder_bottom"] + GEOMETRY["girder_depth"]
+    case["geometry"]["girder"] = False
+    assert list(snapshots.views_for(case, ["flume", "girder"])) == ["flume"]
+
+
+def test_snapshot_reads_water_and_walls_of_the_layout(run_dir):
+    times = output_times(run_dir)
+    assert len(times) >= 3 and times == sorted(times)
+    t, path = snapshots.output_files(run_dir)[-1]
+    snap = snapshots.read_snapshot(path)
+    assert snap["time"] == t and "girder" in snap["body_names"]
+    assert len(snap["x"]) == len(snap["speed"]) > 100 and snap["speed"].max() > 0.1
+    assert (snap["body"] == snap["body_names"].index("girder")).sum() == 4  # the girder's four faces
+
+
+def test_animation_is_a_gif_with_one_frame_per_output(run_dir, tmp_path):
+    out = tmp_path / "bore.gif"
+    animate.main([str(run_dir), "--out", str(out), "--width", "500"])
+    assert_picture(out)
+    frames = frames_of(out)
+    assert len(frames) == len(output_times(run_dir))
+    assert not np.array_equal(frames[0], frames[-1])
+
+
+def test_animate_runs_as_a_script(run_dir, tmp_path):
+    out = tmp_path / "flume.gif"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, str(ROOT / "postprocessing" / "animate.py"), str(run_dir), "--view", "flume",
+                    "--every", "2", "--width", "400", "--out", str(out)], check=True, env=env, capture_output=True)
+    assert len(frames_of(out)) == len(output_times(run_dir)[::2])
+    assert_picture(out)
+
+
+def front_reaches_girder(run_dir):
+    """First diagnostics time with front_x at the girder's upstream face."""
+    diag = np.genfromtxt(run_dir / "diagnostics.csv", delimiter=",", names=True)
+    girder_x = json.loads((run_dir / "run.json").read_text())["case"]["geometry"]["girder_x"]
+    return diag["t"][np.argmax(diag["front_x"] >= girder_x)]
+
+
+def test_bore_arrival_and_peaks_of_the_average(run_dir):
+    s = plot_forces.summarise_forces(run_dir)
+    t, fx, fy = plot_forces.read_forces(run_dir)
+    arrival = t[np.argmax(np.abs(fx) > plot_forces.IMPACT_FORCE)]
+    assert s["arrival_from"] == "force" and s["impact_time_s"] == s["arrival_time_s"] == arrival
+    assert np.all(np.abs(fx[t < arrival]) <= plot_forces.IMPACT_FORCE)
+    assert s["front_arrival_time_s"] == front_reaches_girder(run_dir)
+    assert abs(s["front_arrival_time_s"] - arrival) < 0.05  # the front reaches the girder as the load starts
+    average = plot_forces.centred_average(t, fx, 0.1)
+    assert s["drag_avg_max"] == (pytest.approx(average.max()), pytest.approx(t[np.argmax(average)]))
+    assert arrival < s["drag_avg_max"][1] < arrival + 0.2
+    lift = plot_forces.centred_average(t, fy, 0.1)
+    assert s["lift_avg_min"][0] == pytest.approx(lift.min()) and s["lift_avg_max"][0] == pytest.approx(lift.max())
+
+
+def test_arrival_falls_back_on_the_surge_front(run_dir, tmp_path):
+    run = copy_run(run_dir, tmp_path / "quiet")
+    forces = np.genfromtxt(run / "forces.csv", delimiter=",", skip_header=1)
+    forces[:, 1:] = 0.1  # below the threshold throughout
+    header = (run / "forces.csv").read_text().splitlines()[0]
+    np.savetxt(run / "forces.csv", forces, delimiter=",", header=header, comments="", fmt="%.9g")
+    s = plot_forces.summarise_forces(run)
+    assert s["impact_time_s"] is None and s["arrival_from"] == "front_x"
+    assert s["arrival_time_s"] == front_reaches_girder(run)
+
+
+def test_plot_forces_one_run_and_several(run_dir, tmp_path):
+    one, several = tmp_path / "one.png", tmp_path / "several.png"
+    plot_forces.main([str(run_dir), "--out", str(one)])
+    plot_forces.main([str(run_dir), str(run_dir), "--out", str(several), "--window", "0.05"])
+    assert_picture(one)
+    assert_picture(several)
+
+
+def test_report_links_every_image_it_names_and_each_exists(run_dir, tmp_path):
+    run = copy_run(run_dir, tmp_path / "run")
+    md, page = report.write_report(run, animation=True)
+    text = md.read_text()
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    named = set(re.findall(r"[\w./-]+\.(?:png|gif)", text))
+    assert set(linked) == named  # every image file the page mentions is embedded
+    assert "forces.png" in linked and "animation_girder.gif" in linked
+    # a flume and a girder view at the output nearest each default instant (arrival, force peaks, 1.6 s)
+    shown = {t for t, _ in snapshots.nearest_outputs(snapshots.output_files(run),
+                                                      report.default_times(plot_forces.summarise_forces(run)))}
+    assert {p for p in linked if p.startswith("snapshots/")} == {
+        f"snapshots/{snapshots.snapshot_name(t, v)}" for t in shown for v in ("flume", "girder")}
+    for link in linked:
+        assert not Path(link).is_absolute()
+        assert_picture(md.parent / link)
+    assert sorted(re.findall(r'<img src="([^"]+)"', page.read_text())) == sorted(linked)
+    # the numbers it reports
+    peak, when = plot_forces.summarise_forces(run)["drag_avg_max"]
+    assert f"| {peak:.2f} |" in text and f"{when:.3f}" in text
+    record = json.loads((run / "run.json").read_text())
+    assert f"| ranks x Numba threads | {record['ranks']} x {record['numba_threads']} |" in text
+    assert f"| steps | {record['steps']} |" in text
+
+
+def test_readme_case_reference_is_the_generated_text():
+    readme = (ROOT / "README.md").read_text()
+    assert case_reference.section_of(readme) == case_reference.reference().strip("\n"), \
+        "README.md is out of date: python postprocessing/case_reference.py --write README.md"
+
+
+def _parser_keys(raw, section):
+    """The keys the parser accepts in `section`, from its own unknown-key message."""
+    raw = {k: dict(v) for k, v in raw.items()}
+    raw.setdefault(section, {})["no_such_key"] = 1
+    with pytest.raises(CaseError) as error:
+        validate(raw)
+    return set(re.search(r"known: (.*)$", str(error.value)).group(1).split(", "))
+
+
+def test_readme_lists_every_key_the_parser_accepts():
+    readme = case_reference.section_of((ROOT / "README.md").read_text())
+    listed = {}
+    for heading, body in re.findall(r"^### (.+?)\n(.*?)(?=^### |\Z)", readme, flags=re.M | re.S):
+        listed[heading] = set(re.findall(r"^\| `(\w+)` \|", body, flags=re.M))
+    minimal = {"case": {"name": "x"}, "sph": {"spacing": 0.01}, "time": {"end_time": 1.0}}
+    tank = {"type": "tank", "length": 1.0, "wall_height": 0.5, "water_length": 0.5, "water_height": 0.2}
+    with pytest.raises(CaseError) as error:
+        validate({**minimal, "no_such_section": {}, "geometry": tank})
+    sections = re.search(r"known: (.*)$", str(error.value)).group(1).split(", ")
+    with pytest.raises(CaseError) as error:
+        validate({**minimal, "geometry": {"type": "no_such_type"}})
+    types = re.findall(r"'(\w+)'", str(error.value).split("must be one of", 1)[1])
+    assert set(types) == {"tank", "flume"}
+    for kind in types:
+        geometry = tank if kind == "tank" else {"type": "flume"}
+        assert listed.get(f'[geometry] with type = "{kind}"') == _parser_keys({**minimal, "geometry": geometry},
+                                                                              "geometry")
+    for section in sections:
+        if section != "geometry":
+            assert listed.get(f"[{section}]") == _parser_keys({**minimal, "geometry": tank}, section), section
+    assert len(listed) == len(sections) - 1 + len(types)
+
+
+def test_case_reference_write_replaces_only_the_marked_text(tmp_path):
+    path = tmp_path / "README.md"
+    path.write_text(f"# title\nbefore\n{case_reference.START}\nold text\n{case_reference.END}\nafter\n")
+    case_reference.main(["--write", str(path)])
+    text = path.read_text()
+    assert text.startswith("# title\nbefore\n") and text.endswith(f"{case_reference.END}\nafter\n")
+    assert "old text" not in text and "| `xsph_eps` |" in text
+    result = subprocess.run([sys.executable, str(ROOT / "postprocessing" / "case_reference.py"), "--check",
+                             str(path)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    path.write_text(text.replace("| `xsph_eps` |", "| `eps` |"))
+    assert case_reference.main(["--check", str(path)]) == 1
+
+
+def test_paraview_script_compiles():
+    source = (ROOT / "postprocessing" / "paraview_open.py").read_text()
+    compile(source, "paraview_open.py", "exec")
+
+
+PVBATCH = shutil.which("pvbatch", path="/usr/bin:/bin")
+
+
+@pytest.mark.skipif(PVBATCH is None, reason="no ParaView (pvbatch)")
+def test_paraview_reads_the_pvd_series_and_selects_the_water(run_dir):
+    result = subprocess.run([PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir), "--count"],
+                            env={**os.environ, "PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    counts = [(float(t), int(n)) for t, n in re.findall(r"t = (\S+) s: (\d+) water", result.stdout)]
+    expected = [(t, len(snapshots.read_snapshot(p)["x"])) for t, p in snapshots.output_files(run_dir)]
+    assert [n for _, n in counts] == [n for _, n in expected]
+    assert [t for t, _ in counts] == pytest.approx([t for t, _ in expected], abs=1e-9)  # .pvd times are rounded
+
+
+@pytest.mark.skipif(PVBATCH is None or not os.environ.get("DISPLAY"),
+                    reason="needs ParaView (pvbatch) and an X display (Debian's build renders through X)")
+def test_paraview_screenshot(run_dir, tmp_path):
+    out = tmp_path / "paraview.png"
+    subprocess.run([PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir), "--time", "1.2",
+                    "--screenshot", str(out)], check=True, env={**os.environ, "PATH": "/usr/bin:/bin"},
+                   capture_output=True, timeout=120)
+    assert_picture(out)
