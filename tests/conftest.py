@@ -1,8 +1,28 @@
-"""Shared fixtures: the communicator for one-rank runs."""
+"""Shared fixtures: the communicator for one-rank runs, and one real run of the girder case for the output readers."""
+import subprocess
+import sys
+
 import pytest
 from mpi4py import MPI
+
+from helpers import SMALL_FLUME, merged, toml_text
 
 
 @pytest.fixture
 def comm():
     return MPI.COMM_SELF
+
+
+@pytest.fixture(scope="session")
+def bore_run_dir(tmp_path_factory):
+    """`parsph run` of the small flume (bore from a lifted gate onto a girder), with particle and VTK files.
+
+    Shared by the force tests and the post-processing tests, which only read it.
+    """
+    folder = tmp_path_factory.mktemp("bore")
+    case = folder / "small_flume.toml"
+    case.write_text(toml_text(merged(SMALL_FLUME, output={"diagnostics_interval": 0.005, "particles_interval": 0.05})))
+    done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(case), "--out", str(folder / "run")],
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    return folder / "run"

@@ -56,39 +56,10 @@ def test_gate_rises_at_its_speed_and_its_particles_leave_above_the_removal_heigh
 
 
 @pytest.fixture(scope="module")
-def bore_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bore")
-    case = out / "small_flume.toml"
-    case.write_text("""
-[case]
-name = "small_flume"
-[geometry]
-type = "flume"
-tank_length = 0.4
-tank_wall_height = 0.3
-water_height = 0.15
-flume_length = 1.0
-gate_height = 0.25
-gate_removal_height = 0.3
-girder_x = 0.4
-girder_width = 0.05
-girder_depth = 0.03
-girder_bottom = 0.02
-span = 0.1
-[sph]
-spacing = 0.005
-[time]
-end_time = 0.7
-[output]
-progress = false
-diagnostics_interval = 0.005
-""")
-    done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(case), "--out", str(out / "run")],
-                          capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stderr
-    forces = np.genfromtxt(out / "run" / "forces.csv", delimiter=",", names=True)
-    diagnostics = np.genfromtxt(out / "run" / "diagnostics.csv", delimiter=",", names=True)
-    return forces, diagnostics, out / "run"
+def bore_run(bore_run_dir):
+    forces = np.genfromtxt(bore_run_dir / "forces.csv", delimiter=",", names=True)
+    diagnostics = np.genfromtxt(bore_run_dir / "diagnostics.csv", delimiter=",", names=True)
+    return forces, diagnostics, bore_run_dir
 
 
 def test_forces_csv_has_the_load_cell_rate_and_the_papers_columns(bore_run):

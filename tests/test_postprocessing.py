@@ -1,9 +1,7 @@
-"""The post-processing scripts on a run directory in the output layout of `parsph run`.
+"""The post-processing scripts on a real run of the small flume (conftest.py: bore_run_dir).
 
-The run is synthetic (tests/run_fixture.py: write_fixture_run, called once in the `run_dir` fixture below)
-until the HDF5/VTK writer of issue 5 lands. The tests take their expectations from the run's own files
-(output times, forces, diagnostics, run.json), so swapping that one call for a short real `parsph run` of
-a flume with a girder and particle output is all they need; tests that need a changed run copy it first.
+The tests take their expectations from the run's own files (output times, forces, diagnostics, run.json);
+tests that need a changed run copy it first.
 """
 import json
 import os
@@ -17,7 +15,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from run_fixture import GEOMETRY, write_fixture_run
+from helpers import SMALL_FLUME
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "postprocessing"))
@@ -31,16 +29,13 @@ import snapshots  # noqa: E402
 from parsph.config import CaseError, validate  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    """One run shared by the tests; they never write into it (a test that needs a changed run copies it).
+GEOMETRY = {**SMALL_FLUME["geometry"], "girder": True}
 
-    The synthetic run, or a copy of the run directory in $PARSPH_TEST_RUN (a real `parsph run` of a flume
-    with a girder and particle output) to check the scripts on real files."""
-    real = os.environ.get("PARSPH_TEST_RUN")
-    if real:
-        return copy_run(Path(real), tmp_path_factory.mktemp("real") / "run")
-    return write_fixture_run(tmp_path_factory.mktemp("fixture") / "run")
+
+@pytest.fixture(scope="module")
+def run_dir(bore_run_dir):
+    """The shared real run; the tests never write into it (a test that needs a changed run copies it)."""
+    return bore_run_dir
 
 
 def copy_run(run_dir, dest):
