@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The main job: set up .venv if needed, run the coarse girder case on 2 ranks, plot its forces.
-# Outputs land in runs/girder_coarse/: run.json, diagnostics.csv, forces.csv, forces.png, parsph.rank*.log.
+# The main job: set up .venv if needed, run the coarse girder case on 2 ranks, post-process it.
+# Outputs land in runs/girder_coarse/ (README, "Two commands"): forces, particle files, ParaView series,
+# and from post-processing the force plot, flow snapshots, the animation and report.md / report.html.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/run_scripts/setup_env.sh"
@@ -9,6 +10,4 @@ case_file="${1:-run_scripts/girder_coarse.toml}"
 name="$(basename "$case_file" .toml)"
 ranks="${PARSPH_RANKS:-2}"
 "$root/.venv/bin/mpiexec" -n "$ranks" "$root/.venv/bin/parsph" run "$case_file" --out "runs/$name" "${@:2}"
-if [ -f "runs/$name/forces.csv" ]; then
-    "$root/.venv/bin/python" postprocessing/plot_forces.py "runs/$name"
-fi
+"$root/.venv/bin/python" postprocessing/report.py "runs/$name" --animation
