@@ -71,8 +71,17 @@ def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, orde
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
+def particle_factors(n, rho, rho0, b_eos, gamma, c_sound, inv_rho2):
+    """Per particle, once, what pass 2 would otherwise recompute for every pair: the sound speed (a power
+    of the density) and 1 / rho^2."""
+    for i in numba.prange(n):
+        c_sound[i] = sound_speed(rho[i], rho0, b_eos, gamma)
+        inv_rho2[i] = 1.0 / (rho[i] * rho[i])
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, cell_of, cell_start,
-             order, ncx, ncy, rho0, b_eos, gamma, alpha, beta, mu, r0, strength, n1, n2, gx, gy,
+             order, ncx, ncy, c_sound, inv_rho2, alpha, beta, mu, r0, strength, n1, n2, gx, gy,
              body_center, ax, ay, reaction):
     """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles.
 
@@ -80,6 +89,7 @@ def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, c
     virtual (WALL) neighbours act only through the repulsive force within r0. `reaction[i, b]` collects
     (Fx, Fy, Mz about body_center[b]) of the force particle i exerts on body b through its ghosts
     and virtual particles: the negative of their force on i, times m_i, applied on the wall line.
+    `c_sound` and `inv_rho2` come from particle_factors.
     """
     norm = kernel_norm(h, 2)
     reach2 = 4.0 * h * h
@@ -92,9 +102,9 @@ def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, c
             reaction[i, b, 2] = 0.0
         if kind[i] != FLUID:
             continue
-        pi_term = p[i] / (rho[i] * rho[i])
-        ci = sound_speed(rho[i], rho0, b_eos, gamma)
-        vis_i = mu / (rho[i] * rho[i])
+        pi_term = p[i] * inv_rho2[i]
+        ci = c_sound[i]
+        vis_i = mu * inv_rho2[i]
         accx = 0.0
         accy = 0.0
         c = cell_of[i]
@@ -123,11 +133,10 @@ def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, c
                     wy = f * dy
                     dvx = vx[i] - vx[j]
                     dvy = vy[i] - vy[j]
-                    cj = sound_speed(rho[j], rho0, b_eos, gamma)
-                    visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (ci + cj),
+                    visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (ci + c_sound[j]),
                                                 0.5 * (rho[i] + rho[j]), alpha, beta)
-                    scalar = pi_term + p[j] / (rho[j] * rho[j]) + visc
-                    vis_j = mu / (rho[j] * rho[j])
+                    scalar = pi_term + p[j] * inv_rho2[j] + visc
+                    vis_j = mu * inv_rho2[j]
                     txx = vis_i * sxx[i] + vis_j * sxx[j]
                     txy = vis_i * sxy[i] + vis_j * sxy[j]
                     tyy = vis_i * syy[i] + vis_j * syy[j]

@@ -12,7 +12,7 @@ from . import geometry, hdf5io
 from .domain import Domain
 from .formulas import sound_speed, tait_coefficient, tait_density, tait_pressure
 from .integrator import drift, kick
-from .interactions import kernel_sums, pass_one, pass_two
+from .interactions import kernel_sums, particle_factors, pass_one, pass_two
 from .neighbours import CellGrid
 from .outputs import file_attributes
 from .particles import FIELDS, FLUID, GHOST, WALL, ParticleSet
@@ -201,9 +201,12 @@ class Simulation:
         with self.phase("ghosts"):
             mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
         reaction = self.buffer("reaction", n, shape=(len(self.walls.bodies), 3))
+        c_sound = self.buffer("c_sound", n)
+        inv_rho2 = self.buffer("inv_rho2", n)
         with self.phase("pass 2"):
+            particle_factors(n, P.rho, self.rho0, self.b_eos, self.gamma, c_sound, inv_rho2)
             pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, P.sxx, P.sxy, P.syy,
-                     self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, self.rho0, self.b_eos, self.gamma,
+                     self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, c_sound, inv_rho2,
                      s.alpha, s.beta, self.case.fluid.viscosity, s.spacing, self.case.repulsion_strength,
                      s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
                      self.walls.body_centres, P.ax, P.ay, reaction)

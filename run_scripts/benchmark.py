@@ -5,6 +5,7 @@ or cache load) is timed apart. A particle-step is one force evaluation of one pa
 wall virtual particles both count). Usage:
   python run_scripts/benchmark.py [--water 20000] [--steps 200] [--repeats 3] [--h-over-dx 1.0]
   python run_scripts/benchmark.py --ranks 1 2 --water 100000   # scaling: each rank count under mpiexec
+  python run_scripts/benchmark.py --ranks 1 2 --water 100000 --io   # and the cost of a particle file
 """
 import argparse
 import json
@@ -78,16 +79,52 @@ def measure(args):
         pair_rates.append(sim.domain.sum([pairs])[0] / elapsed)
         phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / args.steps for name in PHASES})
     peak = sim.domain.sum([rss_bytes() - rss_before])[0]
+    io = measure_output(sim, args.repeats) if args.io else None
     median = statistics.median(rates)
-    best = rates.index(median)
+    best = rates.index(statistics.median_low(rates))  # the phases of the median run (of an even count, the lower)
     return {
         "ranks": comm.Get_size(), "threads": threads, "numba_threading_layer": numba.threading_layer(),
         "water": n_water, "particles": n_particles, "h_over_dx": args.h_over_dx, "first_evaluation_s": first,
         "rates": rates, "rate": median, "pair_rate": statistics.median(pair_rates),
         "neighbours": statistics.median(pair_rates) / median * n_particles / n_water,
         "bytes_per_particle": peak / n_particles, "phases": phase_runs[best],
-        "load_ratio": sim.domain.load_ratio(P.owned("kind")),
+        "load_ratio": sim.domain.load_ratio(P.owned("kind")), "io": io,
     }
+
+
+def measure_output(sim, repeats):
+    """Seconds per particle file and bytes per particle in each HDF5 mode, and the VTK conversion on rank 0."""
+    import h5py
+
+    from parsph.outputs import ParticleOutput
+    from parsph.vtk import export_step
+    comm = sim.domain.comm
+    folder = Path(comm.bcast(tempfile.mkdtemp(prefix="parsph_io_") if comm.Get_rank() == 0 else None))
+    n_particles = int(sim.domain.sum([sim.particles.n_owned])[0])
+    figures = {}
+    for mode in ("mpio", "gather") if h5py.get_config().mpi else ("gather",):
+        writer = ParticleOutput(folder / mode, 1.0, mode, vtk=False)
+        if comm.Get_rank() == 0:
+            (folder / mode / "particles").mkdir(parents=True)
+        comm.Barrier()
+        seconds = []
+        for _ in range(repeats):
+            comm.Barrier()
+            started = time.perf_counter()
+            writer.write(sim)
+            seconds.append(sim.domain.max(time.perf_counter() - started))
+        path = folder / mode / "particles" / "particles_000000.h5"
+        figures[mode] = {"seconds": seconds, "bytes_per_particle": path.stat().st_size / n_particles}
+    if comm.Get_rank() == 0:
+        seconds = []
+        for _ in range(repeats):
+            started = time.perf_counter()
+            export_step(path, folder)
+            seconds.append(time.perf_counter() - started)
+        vtu = folder / "vtk" / "particles_000000.vtu"
+        figures["vtk"] = {"seconds": seconds, "bytes_per_particle": vtu.stat().st_size / n_particles}
+        shutil.rmtree(folder)
+    return figures
 
 
 def report(result):
@@ -102,6 +139,10 @@ def report(result):
     total = sum(result["phases"].values())
     print("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in result["phases"].items() if t > 0)
           + f" (sum {1e3 * total:.2f} ms)")
+    for name, figures in (result["io"] or {}).items():
+        what = "VTK from the file, rank 0" if name == "vtk" else f"particle file, hdf5_mode {name}"
+        print(f"  {what}: {statistics.median(figures['seconds']):.3f} s (median; runs "
+              f"{', '.join(f'{t:.3f}' for t in figures['seconds'])}), {figures['bytes_per_particle']:.0f} B per particle")
 
 
 def main():
@@ -112,6 +153,7 @@ def main():
     parser.add_argument("--h-over-dx", type=float, default=1.0)
     parser.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: cores / ranks)")
     parser.add_argument("--ranks", type=int, nargs="+", help="scaling mode: run each rank count under mpiexec")
+    parser.add_argument("--io", action="store_true", help="also time writing a particle file in each HDF5 mode")
     parser.add_argument("--json", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.ranks:
@@ -121,7 +163,7 @@ def main():
                 out = Path(tmp) / "result.json"
                 command = [shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec"), "-n", str(ranks), sys.executable, __file__, "--json", str(out),
                            "--water", str(args.water), "--steps", str(args.steps), "--repeats", str(args.repeats),
-                           "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads)]
+                           "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads)] + ["--io"] * args.io
                 subprocess.run(command, check=True)
                 results.append(json.loads(out.read_text()))
             report(results[-1])

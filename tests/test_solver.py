@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from helpers import tank_case
-from parsph.interactions import pass_one, pass_two
+from parsph.interactions import particle_factors, pass_one, pass_two
 from parsph.neighbours import CellGrid
 from parsph.outputs import DiagnosticsCSV, RunRecord
 from parsph.particles import FLUID, WALL
@@ -30,8 +30,10 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     pass_one(2, x, y, vx, vy, rho, m, kind, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
              out["xsph_x"], out["xsph_y"], n_neigh)
     reaction = np.zeros((2, 1, 3))
+    c_sound, inv_rho2 = np.zeros(2), np.zeros(2)
+    particle_factors(2, rho, 1000.0, 1.0e5, 7.0, c_sound, inv_rho2)
     pass_two(2, x, y, vx, vy, rho, p, m, kind, body, out["sxx"], out["sxy"], out["syy"], h, *args,
-             1000.0, 1.0e5, 7.0, 0.01, 0.0, 0.0, h, 10.0, 12, 4, 0.0, 0.0, np.zeros((1, 2)),
+             c_sound, inv_rho2, 0.01, 0.0, 0.0, h, 10.0, 12, 4, 0.0, 0.0, np.zeros((1, 2)),
              out["ax"], out["ay"], reaction)
     return out, reaction
 
