@@ -85,8 +85,8 @@ def build_plugins(case, out_dir, quiet, hdf5_mode):
     if o.particles_interval:
         plugins.append(ParticleOutput(out_dir, o.particles_interval, hdf5_mode, o.vtk))
     plugins.append(SeriesHDF5(out_dir, series, o.particles_interval or case.time.end_time))
-    if o.progress and not quiet and sys.stderr.isatty():
-        plugins.append(Progress(case.time.end_time))
+    if o.progress and not quiet:
+        plugins.append(Progress(case.time.end_time, terminal=sys.stderr.isatty()))
     plugins.append(Checkpoint(out_dir, o.checkpoint_interval, o.checkpoint_minutes, o.checkpoint_keep, hdf5_mode,
                               plugins))
     return plugins
@@ -210,7 +210,7 @@ def main(argv=None):
                        help="override a case-file value (repeatable), e.g. time.end_time=5")
         p.add_argument("--threads", type=int, default=0,
                        help="Numba threads per rank (default: NUMBA_NUM_THREADS, else cores / ranks)")
-        p.add_argument("--quiet", action="store_true", help="no progress bar (also off when stderr is not a terminal)")
+        p.add_argument("--quiet", action="store_true", help="no progress (a bar on a terminal, else a log line a minute)")
     p_run.set_defaults(func=run)
     p_restart.set_defaults(func=restart)
     p_export = sub.add_parser("export", help="write the VTK files and .pvd series of a run from its HDF5 files")

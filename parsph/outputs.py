@@ -346,35 +346,54 @@ class RunRecord(Plugin):
 
 
 class Progress(Plugin):
-    """A tqdm bar on rank 0: simulated time, step, dt, particles, steps per second."""
+    """Progress on rank 0: simulated time, step, dt, water particles, steps per second and ETA; a tqdm bar on
+    a terminal, else (a batch job) a log line every `log_seconds` of wall time."""
 
-    def __init__(self, end_time):
+    def __init__(self, end_time, terminal, log_seconds=60.0):
         super().__init__()
         self.end_time = end_time
+        self.terminal = terminal
+        self.log_seconds = log_seconds
         self.bar = None
 
     def start(self, sim):
-        if sim.domain.rank == 0:
+        if sim.domain.rank == 0 and self.terminal:
             from tqdm import tqdm
             self.bar = tqdm(total=self.end_time, unit="s(sim)", bar_format=(
                 "{l_bar}{bar}| {n:.4f}/{total:.3f} s [{elapsed}<{remaining}] {postfix}"))
-        self.last_wall = wallclock.perf_counter()
+        self.last_wall = self.last_log = wallclock.perf_counter()
         self.last_step = sim.step_count
+        self.last_time = sim.time
 
     def resume(self, sim, state):
         self.start(sim)
 
     def after_step(self, sim):
-        now = wallclock.perf_counter()
-        if self.bar is None or now - self.last_wall < 0.5:
+        if sim.domain.rank != 0:
             return
-        rate = (sim.step_count - self.last_step) / (now - self.last_wall)
-        self.last_wall, self.last_step = now, sim.step_count
-        self.bar.set_postfix_str(f"step {sim.step_count} dt {sim.last_dt:.2e} N {sim.particles.n_total} "
-                                 f"{rate:.0f} steps/s", refresh=False)
-        self.bar.update(sim.time - self.bar.n)
+        now = wallclock.perf_counter()
+        if now - self.last_wall < (0.5 if self.terminal else self.log_seconds):
+            return
+        elapsed = now - self.last_wall
+        rate = (sim.step_count - self.last_step) / elapsed
+        remaining = (self.end_time - sim.time) * elapsed / max(sim.time - self.last_time, 1e-30)
+        self.last_wall, self.last_step, self.last_time = now, sim.step_count, sim.time
+        water = sim.diagnostics.get("n_water", sim.n_water_initial)
+        status = f"step {sim.step_count} dt {sim.last_dt:.2e} water {water} {rate:.0f} steps/s"
+        if self.bar is not None:
+            self.bar.set_postfix_str(status, refresh=False)
+            self.bar.update(sim.time - self.bar.n)
+        else:
+            log.info("t = %.4f / %.4g s (%.0f %%), %s, ETA %s", sim.time, self.end_time,
+                     100 * sim.time / self.end_time, status, _duration(remaining))
 
     def finalise(self, sim, status):
         if self.bar is not None:
             self.bar.update(sim.time - self.bar.n)
             self.bar.close()
+
+
+def _duration(seconds):
+    minutes, seconds = divmod(int(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{seconds:02d}"

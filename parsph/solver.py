@@ -72,6 +72,7 @@ class Simulation:
         self.wall_started = wallclock.perf_counter()
         self.wall_clock = 0.0
         self.plugin_states = {}
+        self.diagnostics = {}
         self.restored_from = checkpoint
         if checkpoint is None:
             self._add_initial_particles(geo)
@@ -372,7 +373,7 @@ class Simulation:
 
     # ---- measurements -------------------------------------------------------------------------------
     def global_diagnostics(self):
-        """Whole-domain sums and extremes for diagnostics.csv."""
+        """Whole-domain sums and extremes for diagnostics.csv (the latest also kept in self.diagnostics)."""
         P = self.particles
         water = P.fluid_mask()
         m = P.owned("m")[water]
@@ -386,9 +387,10 @@ class Simulation:
                                 np.count_nonzero(water), self.n_lost, np.count_nonzero(over)])
         wetted = P.owned("n_neigh")[water] >= self.case.output.front_min_neighbours
         v2_max, front = self.domain.max_all([np.max(v2, initial=0.0), np.max(x[wetted], initial=-math.inf)])
-        return {"mass": sums[0], "kinetic_energy": sums[1], "potential_energy": sums[2],
-                "max_speed": math.sqrt(v2_max), "front_x": front, "n_water": int(sums[3]), "n_lost": int(sums[4]),
-                "n_over_girder": int(sums[5])}
+        self.diagnostics = {"mass": sums[0], "kinetic_energy": sums[1], "potential_energy": sums[2],
+                            "max_speed": math.sqrt(v2_max), "front_x": front, "n_water": int(sums[3]),
+                            "n_lost": int(sums[4]), "n_over_girder": int(sums[5])}
+        return self.diagnostics
 
     def body_forces(self):
         """(Fx, Fy, Mz) per body in N/m of span, the reaction of the water on each wall body."""

@@ -99,3 +99,26 @@ def test_dam_break_conserves_mass_and_bounds_energy(comm):
     assert total_after < total_before
     assert total_after > 0.95 * total_before
     assert after["kinetic_energy"] > 0.2 * before["potential_energy"]
+
+
+def test_progress_in_a_batch_job_logs_time_step_water_rate_and_eta(comm, caplog):
+    from parsph.outputs import Plugin, Progress
+
+    class RefreshDiagnostics(Plugin):
+        """Refreshes the global water count every step, as diagnostics.csv does at its interval."""
+
+        def start(self, sim):
+            pass
+
+        def after_step(self, sim):
+            sim.global_diagnostics()
+
+    case = tank_case(time={"end_time": 0.004})
+    progress = Progress(case.time.end_time, terminal=False, log_seconds=0.0)
+    sim = Simulation(case, comm, [RefreshDiagnostics(), progress])
+    with caplog.at_level("INFO", logger="parsph"):
+        sim.run()
+    lines = [r.getMessage() for r in caplog.records if "ETA" in r.getMessage()]
+    assert len(lines) == sim.step_count
+    assert f"step {sim.step_count} " in lines[-1] and f"water {sim.n_water_initial} " in lines[-1]
+    assert "(100 %)" in lines[-1] and "steps/s" in lines[-1]
