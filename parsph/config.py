@@ -1,6 +1,7 @@
 """The case file: a TOML schema with units and defaults, parsed into frozen, validated section objects."""
 import dataclasses
 import math
+import re
 import tomllib
 from pathlib import Path
 
@@ -21,6 +22,8 @@ class Key:
     positive: bool = False
     non_negative: bool = False
     choices: tuple = ()
+    increasing: bool = False  # a list whose values must increase
+    size: int = 0  # a list of exactly this many values (0: any number)
 
     def check(self, value):
         """The problem with `value` for this key, or None."""
@@ -34,7 +37,9 @@ class Key:
         if isinstance(value, list):
             if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
                 return "expected a list of numbers"
-            if any(b <= a for a, b in zip(value, value[1:])):
+            if self.size and len(value) != self.size:
+                return f"expected a list of {self.size} numbers"
+            if self.increasing and any(b <= a for a, b in zip(value, value[1:])):
                 return "must be increasing"
         if self.choices and value not in self.choices:
             return f"must be one of {', '.join(map(repr, self.choices))}"
@@ -96,7 +101,8 @@ SCHEMA = {
     "parallel": _keys(
         Key("rebalance_interval", int, 100, "steps", "re-cut the slabs for equal work every this many steps; 0: never",
             non_negative=True),
-        Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 increasing values) instead of balanced ones"),
+        Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 increasing values) instead of balanced ones",
+            increasing=True),
         Key("check_interval", int, 0, "steps", "debug: check the global particle count and id checksum every "
             "this many steps; 0: never", non_negative=True),
     ),
@@ -148,6 +154,30 @@ GEOMETRY = {
 }
 
 
+_GAUGE_NAME = Key("name", str, REQUIRED, "", "the gauge's name in the gauges.csv headers (letters, digits, _)")
+_GAUGE_INTERVAL = Key("interval", float, 0.001, "s", "simulated time between readings", positive=True)
+_WALL_RULE = "a point within a quarter spacing of a wall samples half a spacing off it, on the water side"
+
+GAUGES = {
+    "pressure": _keys(
+        _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'pressure': SPH-interpolated p at a point"),
+        Key("position", list, REQUIRED, "m", f"(x, y) of the probe; {_WALL_RULE}", size=2), _GAUGE_INTERVAL),
+    "velocity": _keys(
+        _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'velocity': SPH-interpolated (vx, vy) at a point"),
+        Key("position", list, REQUIRED, "m", f"(x, y) of the meter; {_WALL_RULE}", size=2), _GAUGE_INTERVAL),
+    "level": _keys(
+        _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'level': free-surface elevation on a vertical line"),
+        Key("position", float, REQUIRED, "m", "x of the gauge's vertical line"), _GAUGE_INTERVAL),
+    "pressure_array": _keys(
+        _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'pressure_array': pressure probes evenly spaced on a line"),
+        Key("start", list, REQUIRED, "m", f"(x, y) of the first probe; {_WALL_RULE}", size=2),
+        Key("end", list, REQUIRED, "m", "(x, y) of the last probe", size=2),
+        Key("count", int, REQUIRED, "-", "number of probes from start to end, both included (at least 2)",
+            positive=True),
+        _GAUGE_INTERVAL),
+}
+
+
 def _section_class(section, keys):
     fields = [(name, object, dataclasses.field(default=None)) for name in keys]
     return dataclasses.make_dataclass(section.capitalize(), fields, frozen=True)
@@ -155,6 +185,7 @@ def _section_class(section, keys):
 
 SECTIONS = {section: _section_class(section, keys) for section, keys in SCHEMA.items()}
 GEOMETRY_SECTIONS = {kind: _section_class(f"{kind}_geometry", keys) for kind, keys in GEOMETRY.items()}
+GAUGE_SECTIONS = {kind: _section_class(f"{kind}_gauge", keys) for kind, keys in GAUGES.items()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,9 +200,11 @@ class Case:
     time: object
     parallel: object
     output: object
+    gauges: tuple = ()  # one resolved [[gauges]] table each, in the case file's order
 
     def as_dict(self):
-        return {s: dataclasses.asdict(getattr(self, s)) for s in ("case", "geometry", *list(SCHEMA)[1:])}
+        sections = {s: dataclasses.asdict(getattr(self, s)) for s in ("case", "geometry", *list(SCHEMA)[1:])}
+        return {**sections, "gauges": [dataclasses.asdict(g) for g in self.gauges]}
 
     @property
     def eos_height(self):
@@ -214,6 +247,8 @@ def parse_override(text):
         raise CaseError(f"--set {text!r}: expected section.key=value")
     path, raw = text.split("=", 1)
     section, key = path.strip().split(".", 1)
+    if section == "gauges":
+        raise CaseError(f"--set {text!r}: gauges are an array of tables; edit them in the case file")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
@@ -236,32 +271,62 @@ def load_case(path, overrides=()):
     return validate(raw, str(path))
 
 
-def _resolve_section(section, keys, given, source):
+def _resolve_section(label, keys, given, source):
+    """The values of one table (`label` names it in messages, e.g. "[sph]"), defaults filled in."""
     if not isinstance(given, dict):
-        raise CaseError(f"{source}: [{section}] must be a table")
+        raise CaseError(f"{source}: {label} must be a table")
     for name in given:
         if name not in keys:
-            raise CaseError(f"{source}: unknown key '{name}' in [{section}]; known: {', '.join(keys)}")
+            raise CaseError(f"{source}: unknown key '{name}' in {label}; known: {', '.join(keys)}")
     values = {}
     for name, key in keys.items():
         if name not in given:
             if key.default is REQUIRED:
-                raise CaseError(f"{source}: missing required key '{name}' in [{section}] ({key.doc})")
+                raise CaseError(f"{source}: missing required key '{name}' in {label} ({key.doc})")
             values[name] = key.default
             continue
         value = given[name]
         problem = key.check(value)
         if problem:
-            raise CaseError(f"{source}: [{section}] {name} = {value!r}: {problem}")
+            raise CaseError(f"{source}: {label} {name} = {value!r}: {problem}")
         values[name] = float(value) if key.kind is float else value
     return values
+
+
+def _gauge_label(index, given):
+    name = given.get("name") if isinstance(given, dict) else None
+    return f"[[gauges]] #{index}" + (f" '{name}'" if isinstance(name, str) else "")
+
+
+def _resolve_gauges(tables, source):
+    """The [[gauges]] tables, each resolved against the schema of its kind; names unique and usable in headers."""
+    if not isinstance(tables, list):
+        raise CaseError(f"{source}: gauges must be an array of tables, [[gauges]]")
+    gauges, names = [], set()
+    for index, given in enumerate(tables, 1):
+        label = _gauge_label(index, given)
+        kind = given.get("kind") if isinstance(given, dict) else None
+        if kind is None:
+            raise CaseError(f"{source}: missing required key 'kind' in {label} (one of {', '.join(map(repr, GAUGES))})")
+        if kind not in GAUGES:
+            raise CaseError(f"{source}: {label} kind = {kind!r}: must be one of {', '.join(map(repr, GAUGES))}")
+        values = _resolve_section(label, GAUGES[kind], given, source)
+        if not re.fullmatch(r"\w+", values["name"], re.ASCII):
+            raise CaseError(f"{source}: {label} name = {values['name']!r}: use letters, digits and _ only")
+        if values["name"] in names:
+            raise CaseError(f"{source}: {label} name = {values['name']!r}: another gauge has this name")
+        if kind == "pressure_array" and values["count"] < 2:
+            raise CaseError(f"{source}: {label} count = {values['count']}: must be >= 2")
+        names.add(values["name"])
+        gauges.append(GAUGE_SECTIONS[kind](**values))
+    return tuple(gauges)
 
 
 def validate(raw, source="<case>"):
     """Validate a case as nested dicts (as read from TOML) and resolve its defaults."""
     for section in raw:
-        if section not in SCHEMA and section != "geometry":
-            raise CaseError(f"{source}: unknown section [{section}]; known: geometry, {', '.join(SCHEMA)}")
+        if section not in SCHEMA and section not in ("geometry", "gauges"):
+            raise CaseError(f"{source}: unknown section [{section}]; known: geometry, {', '.join(SCHEMA)}, gauges")
     geometry = raw.get("geometry")
     if not isinstance(geometry, dict) or "type" not in geometry:
         raise CaseError(f"{source}: missing required key 'type' in [geometry] (one of {', '.join(GEOMETRY)})")
@@ -269,10 +334,10 @@ def validate(raw, source="<case>"):
         raise CaseError(f"{source}: [geometry] type = {geometry['type']!r}: must be one of "
                         f"{', '.join(map(repr, GEOMETRY))}")
     resolved = {"geometry": GEOMETRY_SECTIONS[geometry["type"]](
-        **_resolve_section("geometry", GEOMETRY[geometry["type"]], geometry, source))}
+        **_resolve_section("[geometry]", GEOMETRY[geometry["type"]], geometry, source))}
     for section, keys in SCHEMA.items():
-        resolved[section] = SECTIONS[section](**_resolve_section(section, keys, raw.get(section, {}), source))
-    case = Case(source=source, **resolved)
+        resolved[section] = SECTIONS[section](**_resolve_section(f"[{section}]", keys, raw.get(section, {}), source))
+    case = Case(source=source, **resolved, gauges=_resolve_gauges(raw.get("gauges", []), source))
     _check_consistency(case, source)
     return case
 
@@ -311,6 +376,7 @@ def _check_consistency(case, source):
         if min(g.girder_width, g.girder_depth) < 2 * dx:
             raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the girder "
                             f"({g.girder_width} x {g.girder_depth} m)")
+    _check_gauges_inside(case, source)
     dt = case.time.dt
     if isinstance(dt, str) and dt != "adaptive":
         raise CaseError(f"{source}: [time] dt = {dt!r}: expected a number or 'adaptive'")
@@ -321,3 +387,21 @@ def _check_consistency(case, source):
         raise CaseError(f"{source}: [time] dt = {case.fixed_dt:g} s breaks the CFL bound (17): "
                         f"dt <= C_cour h / c0 = {case.time.courant:g} x {case.smoothing_length:g} / "
                         f"{case.sound_speed:.4g} = {cfl:.4g} s")
+
+
+def _check_gauges_inside(case, source):
+    """Every gauge's points (a level gauge's x) inside the domain box, where water can be."""
+    if not case.gauges:
+        return
+    from .geometry import domain_box
+    x_min, x_max, y_min, y_max = domain_box(case)
+    for index, gauge in enumerate(case.gauges, 1):
+        for key in ("position", "start", "end"):
+            point = getattr(gauge, key, None)
+            if point is None:
+                continue
+            x, y = (point, None) if isinstance(point, float) else point
+            if not (x_min <= x <= x_max and (y is None or y_min <= y <= y_max)):
+                raise CaseError(f"{source}: {_gauge_label(index, dataclasses.asdict(gauge))} {key} = {point!r} lies "
+                                f"outside the domain box x in [{x_min:.4g}, {x_max:.4g}] m, "
+                                f"y in [{y_min:.4g}, {y_max:.4g}] m")

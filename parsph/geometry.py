@@ -53,6 +53,17 @@ def clear_of_girder(g, x, y, gap):
     return ~inside
 
 
+def domain_box(case):
+    """(x_min, x_max, y_min, y_max): the walls' extent widened by the reach of their ghosts, outside of
+    which water counts as lost; the flume's open end is its right edge."""
+    g = case.geometry
+    margin = 2.0 * case.smoothing_length * (1.0 + case.sph.ghost_kappa)
+    if g.type == "tank":
+        return (-margin, g.length + margin, -margin, g.wall_height + margin)
+    return (-g.tank_length - margin, g.flume_length, -margin,
+            max(g.tank_wall_height, g.gate_removal_height) + margin)
+
+
 def tank(case):
     """A closed rectangular tank, bed at y = 0 from x = 0 to length, water against the left wall."""
     g = case.geometry
@@ -68,9 +79,7 @@ def tank(case):
     gap = case.water_gap
     x, y = water_block(0.0, g.water_length, 0.0, g.water_height, dx, gap, x_wall=length)
     keep = clear_of_girder(g, x, y, gap)
-    margin = 2.0 * case.smoothing_length * (1.0 + case.sph.ghost_kappa)
-    box = (-margin, length + margin, -margin, top + margin)
-    return Geometry(segments, x[keep], y[keep], box, float(y.max()) + 0.5 * dx)
+    return Geometry(segments, x[keep], y[keep], domain_box(case), float(y.max()) + 0.5 * dx)
 
 
 def flume(case):
@@ -90,9 +99,7 @@ def flume(case):
     if g.girder:
         segments += girder_segments(g)
     x, y = water_block(back, 0.0, 0.0, g.water_height, dx, case.water_gap, x_wall=0.0)
-    margin = 2.0 * case.smoothing_length * (1.0 + case.sph.ghost_kappa)
-    box = (back - margin, g.flume_length, -margin, max(g.tank_wall_height, g.gate_removal_height) + margin)
-    return Geometry(segments, x, y, box, float(y.max()) + 0.5 * dx)
+    return Geometry(segments, x, y, domain_box(case), float(y.max()) + 0.5 * dx)
 
 
 BUILDERS = {"tank": tank, "flume": flume}

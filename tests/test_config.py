@@ -37,8 +37,10 @@ def test_defaults_are_resolved(tmp_path):
     assert case.fluid.gamma == 7.0 and case.time.courant == 0.2 and case.sph.h_over_dx == 1.0
     assert case.repulsion_strength == pytest.approx(5 * 9.81 * 0.1)
     resolved = case.as_dict()
-    assert set(resolved) == set(SCHEMA) | {"geometry"} and all(set(resolved[s]) == set(SCHEMA[s]) for s in SCHEMA)
+    assert set(resolved) == set(SCHEMA) | {"geometry", "gauges"}
+    assert all(set(resolved[s]) == set(SCHEMA[s]) for s in SCHEMA)
     assert set(resolved["geometry"]) == set(GEOMETRY["tank"])
+    assert case.gauges == () and resolved["gauges"] == []  # a case without gauges has none
 
 
 @pytest.mark.parametrize("edit, words", [
@@ -104,3 +106,59 @@ def test_cli_run_writes_run_json_with_every_default(tmp_path):
     assert record["particle_steps_per_second"] > 0
     rows = (out / "diagnostics.csv").read_text().splitlines()
     assert rows[0].startswith("t,step,dt,mass") and len(rows) >= 11
+
+
+GAUGES = """
+[[gauges]]
+name = "p_bed"
+kind = "pressure"
+position = [0.05, 0.0]
+[[gauges]]
+name = "vm"
+kind = "velocity"
+position = [0.05, 0.05]
+interval = 0.01
+[[gauges]]
+name = "wg"
+kind = "level"
+position = 0.05
+[[gauges]]
+name = "wall"
+kind = "pressure_array"
+start = [0.0, 0.01]
+end = [0.0, 0.09]
+count = 5
+"""
+
+
+def test_gauges_are_resolved_with_their_default_interval_and_recorded(tmp_path):
+    case = load_case(write(tmp_path, GOOD + GAUGES))
+    assert [g.name for g in case.gauges] == ["p_bed", "vm", "wg", "wall"]
+    assert [g.interval for g in case.gauges] == [0.001, 0.01, 0.001, 0.001]
+    recorded = case.as_dict()["gauges"]
+    assert recorded[2] == {"name": "wg", "kind": "level", "position": 0.05, "interval": 0.001}
+    assert recorded[3]["count"] == 5 and recorded[3]["end"] == [0.0, 0.09]
+    json.dumps(case.as_dict())  # run.json can hold it
+
+
+@pytest.mark.parametrize("edit, words", [
+    (('position = [0.05, 0.05]', 'positon = [0.05, 0.05]'), ["unknown key 'positon'", "[[gauges]] #2 'vm'"]),
+    (('position = [0.05, 0.05]', ''), ["missing required key 'position'", "[[gauges]] #2 'vm'"]),
+    (('kind = "velocity"', 'kind = "speed"'), ["[[gauges]] #2 'vm'", "kind = 'speed'", "one of", "'level'"]),
+    (('kind = "velocity"', ''), ["missing required key 'kind'", "[[gauges]] #2 'vm'"]),
+    (('position = [0.05, 0.05]', 'position = [0.5, 0.05]'), ["[[gauges]] #2 'vm'", "position", "outside the domain"]),
+    (('position = [0.05, 0.05]', 'position = [0.05]'), ["[[gauges]] #2 'vm'", "position", "list of 2 numbers"]),
+    (('position = 0.05', 'position = -0.3'), ["[[gauges]] #3 'wg'", "position = -0.3", "outside the domain"]),
+    (('end = [0.0, 0.09]', 'end = [0.0, 0.9]'), ["[[gauges]] #4 'wall'", "end", "outside the domain"]),
+    (('count = 5', 'count = 1'), ["[[gauges]] #4 'wall'", "count = 1", ">= 2"]),
+    (('name = "vm"', 'name = "wg"'), ["[[gauges]] #3 'wg'", "another gauge"]),
+    (('name = "vm"', 'name = "v m"'), ["[[gauges]] #2 'v m'", "letters, digits"]),
+    (('interval = 0.01', 'interval = 0'), ["[[gauges]] #2 'vm'", "interval", "> 0"]),
+])
+def test_bad_gauges_name_the_file_the_gauge_and_the_key(tmp_path, edit, words):
+    assert edit[0] in GAUGES
+    path = write(tmp_path, GOOD + GAUGES.replace(*edit, 1))
+    with pytest.raises(CaseError) as err:
+        load_case(path)
+    for word in words + ["case.toml"]:
+        assert word in str(err.value)
