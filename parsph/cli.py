@@ -61,6 +61,7 @@ def abort_on_exception(comm):
 def run(args):
     from mpi4py import MPI
 
+    from .gauges import Gauges
     from .outputs import BodyForces, DiagnosticsCSV, Progress, RunRecord
     from .solver import BlowUp, Simulation
 
@@ -74,9 +75,13 @@ def run(args):
     _setup_logging(comm.Get_rank(), out_dir)
     threads = configure_threads(comm, args.threads)
     plugins = [RunRecord(out_dir), DiagnosticsCSV(out_dir, case.output.diagnostics_interval)]
+    forces = None
     if case.geometry.girder:
-        plugins.append(BodyForces(out_dir, "girder", case.output.forces_interval, case.output.average_window,
-                                  case.geometry.span))
+        forces = BodyForces(out_dir, "girder", case.output.forces_interval, case.output.average_window,
+                            case.geometry.span)
+        plugins.append(forces)
+    if case.gauges:
+        plugins.append(Gauges(out_dir, case.gauges, forces))
     if case.output.progress and not args.quiet and sys.stderr.isatty():
         plugins.append(Progress(case.time.end_time))
     log.info("case %s from %s -> %s on %d rank(s) x %d Numba thread(s)", case.case.name, args.case, out_dir,

@@ -35,6 +35,10 @@ class Plugin:
     def finalise(self, sim, status):
         pass
 
+    def summary(self, sim):
+        """Figures for run.json (merged at its top level by RunRecord); none by default."""
+        return {}
+
 
 class DiagnosticsCSV(Plugin):
     """diagnostics.csv: t, dt, mass, energies, max speed, surge front, water and lost particle counts, and
@@ -79,6 +83,7 @@ class BodyForces(Plugin):
     Per metre of span (N/m, N m/m) and, for Fx and Fy, in newtons for the model span; the trailing
     moving average over `window` seconds (the paper plots 0.1 s averages); and a second, independent
     estimate from the SPH-interpolated pressure integrated over the body's outline (suffix _p).
+    Every row is also kept in `rows` (floats, in the order of `columns`).
     """
 
     columns = ["t", "Fx", "Fy", "Mz", "Fx_N", "Fy_N", "Fx_avg", "Fy_avg", "Mz_avg", "Fx_p", "Fy_p", "Mz_p"]
@@ -92,6 +97,7 @@ class BodyForces(Plugin):
         self.samples = max(1, int(round(window / interval)))
         self.span = span
         self.history = []
+        self.rows = []
         self.file = None
 
     def start(self, sim):
@@ -108,8 +114,9 @@ class BodyForces(Plugin):
         self.history.append((fx, fy, mz))
         recent = np.mean(self.history[-self.samples:], axis=0)
         del self.history[: -self.samples]
+        row = [sim.time, fx, fy, mz, fx * self.span, fy * self.span, *recent, *pressure]
+        self.rows.append([float(v) for v in row])
         if self.file:
-            row = [sim.time, fx, fy, mz, fx * self.span, fy * self.span, *recent, *pressure]
             self.writer.writerow([f"{v:.9g}" for v in row])
             self.file.flush()
 
@@ -119,7 +126,8 @@ class BodyForces(Plugin):
 
 
 class RunRecord(Plugin):
-    """run.json: the resolved case, code version, counts and performance; rewritten at start and end."""
+    """run.json: the resolved case, code version, counts, performance and every plugin's summary();
+    rewritten at start and end."""
 
     def __init__(self, out_dir, extra=None):
         super().__init__()
@@ -154,6 +162,8 @@ class RunRecord(Plugin):
             "particle_steps_per_second": sim.particle_evaluations / sim.wall_seconds if sim.wall_seconds else None,
             **self.extra,
         }
+        for plugin in sim.plugins:
+            record.update(plugin.summary(sim))
         tmp = self.path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(record, indent=2))
         tmp.replace(self.path)

@@ -310,10 +310,12 @@ class Simulation:
         total = self.reaction[: self.particles.n_owned].sum(axis=0)
         return self.domain.sum(total.ravel()).reshape(total.shape)
 
-    def interpolate(self, px, py, names):
+    def interpolate(self, px, py, names, support=False):
         """Shepard-normalised SPH interpolation of water fields at points, over all ranks' water.
 
-        A point with no water within the kernel's reach gets NaN.
+        A point with no water within the kernel's reach gets NaN. With `support`, also returns the part of
+        the kernel's support the water fills, sum_j (m_j / rho_j) W(x - x_j): about 1 inside the water
+        (the kernel's integral), 1/2 on a flat free surface, 0 in air; from the same one reduction.
         """
         P = self.particles
         g = self.grid
@@ -327,7 +329,8 @@ class Simulation:
         sums = total[: sums.size].reshape(sums.shape)
         weight = total[sums.size :]
         with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(weight[:, None] > 0.0, sums / weight[:, None], np.nan)
+            values = np.where(weight[:, None] > 0.0, sums / weight[:, None], np.nan)
+        return (values, weight) if support else values
 
     def pressure_force(self, body):
         """(Fx, Fy, Mz) on a body from the SPH-interpolated pressure integrated over its outline, -int p n dl.

@@ -1,0 +1,216 @@
+"""Virtual instruments: pressure probes, velocity meters and wave gauges, sampled into gauges.csv."""
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .outputs import Plugin
+
+FIELDS = ["p", "vx", "vy"]  # read at every gauge point, so that one interpolation (one reduction) serves all
+ON_WALL = 0.25  # spacings: a gauge point this close to a wall's surface (either side) is on that wall ...
+WALL_OFFSET = 0.5  # spacings: ... and samples this far off the surface, on the water side
+LEVEL_STEP = 0.25  # spacings between the sample points of a level gauge's vertical line
+SURFACE_FRACTION = 0.5  # the free surface is where water fills this part of the kernel's support
+
+
+@dataclass
+class Instrument:
+    """One gauge of the case: its columns in gauges.csv, its sample points, and how its readings follow
+    from the interpolated FIELDS (rows = points) and the water's support at those points."""
+
+    name: str
+    kind: str
+    x: float  # where it stands along the flow
+    interval: float
+    columns: list
+    points: np.ndarray  # (n, 2)
+    read: Callable  # (values, support) -> one float per column
+
+
+def on_wall_shift(points, walls, spacing):
+    """Gauge points on a wall moved to the water side: a point within ON_WALL spacings of a wall's surface
+    (and within its length) is placed WALL_OFFSET spacings off it along the wall's normal; at a corner it
+    moves off each wall once (collinear segments count once). Walls as they stand at the start."""
+    start = walls.start
+    moved = np.array(points, float).reshape(-1, 2)
+    for q, point in enumerate(moved.copy()):
+        normals = []
+        for s in range(len(walls.segments)):
+            along = np.dot(point - start[s], walls.tangent[s])
+            off = np.dot(point - start[s], walls.normal[s])
+            on_segment = -1e-9 <= along <= walls.length[s] + 1e-9
+            if on_segment and abs(off) <= ON_WALL * spacing and not any(np.allclose(n, walls.normal[s]) for n in normals):
+                normals.append(walls.normal[s])
+                moved[q] += (WALL_OFFSET * spacing - off) * walls.normal[s]
+    return moved
+
+
+def free_surface(heights, fraction):
+    """Free-surface elevation on a vertical line sampled upwards at `heights`: the highest height where the
+    water fraction is still SURFACE_FRACTION, linear between samples; NaN on a dry line."""
+    wet = np.flatnonzero(fraction >= SURFACE_FRACTION)
+    if len(wet) == 0:
+        return math.nan
+    i = wet[-1]
+    if i == len(heights) - 1:
+        return float(heights[-1])
+    above = (fraction[i] - SURFACE_FRACTION) / (fraction[i] - fraction[i + 1])
+    return float(heights[i] + above * (heights[i + 1] - heights[i]))
+
+
+def instrument(gauge, sim):
+    """The Instrument of a resolved [[gauges]] table, its points placed in the simulation's domain."""
+    dx = sim.case.sph.spacing
+    name = gauge.name
+    if gauge.kind == "level":
+        heights = np.arange(sim.box[2], sim.box[3] + 1e-9 * dx, LEVEL_STEP * dx)
+        points = on_wall_shift(np.column_stack([np.full(len(heights), gauge.position), heights]), sim.walls, dx)
+        return Instrument(name, gauge.kind, gauge.position, gauge.interval, [f"eta_{name} [m]"], points,
+                          lambda values, support: [free_surface(points[:, 1], support)])
+    if gauge.kind == "pressure_array":
+        along = np.linspace(0.0, 1.0, gauge.count)[:, None]
+        line = np.asarray(gauge.start, float) + along * (np.asarray(gauge.end, float) - np.asarray(gauge.start, float))
+        return Instrument(name, gauge.kind, float(line[:, 0].min()), gauge.interval,
+                          [f"p_{name}_{k} [Pa]" for k in range(gauge.count)], on_wall_shift(line, sim.walls, dx),
+                          lambda values, support: values[:, 0].tolist())
+    point = on_wall_shift([gauge.position], sim.walls, dx)
+    if gauge.kind == "pressure":
+        return Instrument(name, gauge.kind, gauge.position[0], gauge.interval, [f"p_{name} [Pa]"], point,
+                          lambda values, support: [values[0, 0]])
+    return Instrument(name, gauge.kind, gauge.position[0], gauge.interval, [f"u_{name} [m/s]", f"v_{name} [m/s]"],
+                      point, lambda values, support: [values[0, 1], values[0, 2]])
+
+
+class Gauges(Plugin):
+    """gauges.csv on rank 0: `t [s]`, then each gauge's readings with their units, every gauge's interval.
+
+    A row reads all gauges due at its time from one Simulation.interpolate call (one reduction), so the
+    readings do not depend on the rank count. A gauge whose interval has not come round at a row's time
+    is blank in the file and NaN in `rows`; NaN in the file means no water within the kernel's reach (at
+    a level gauge: no height where water fills half the support). Every rank keeps the rows in `rows`
+    (floats, in the order of the headers in `columns`). With the girder's BodyForces plugin as `forces`,
+    summary() also gives the effective drag coefficient (see drag_coefficient).
+    """
+
+    def __init__(self, out_dir, gauges, forces=None):
+        super().__init__()
+        self.path = Path(out_dir) / "gauges.csv"
+        self.gauges = gauges
+        self.forces = forces
+        self.instruments = []
+        self.columns = []
+        self.rows = []
+        self.file = None
+
+    def start(self, sim):
+        self.instruments = [instrument(g, sim) for g in self.gauges]
+        self.columns = ["t [s]"] + [c for i in self.instruments for c in i.columns]
+        self.interval = min(i.interval for i in self.instruments)
+        self.next_due = {i.interval: sim.time for i in self.instruments}
+        if sim.domain.rank == 0:
+            self.file = open(self.path, "w", newline="")
+            self.writer = csv.writer(self.file)
+            self.writer.writerow(self.columns)
+        super().start(sim)
+
+    def after_step(self, sim):
+        due = {interval for interval, t in self.next_due.items() if sim.time >= t - 1e-9 * interval}
+        if not due:
+            return
+        self.write(sim, due)
+        for interval in due:
+            self.next_due[interval] = interval * (math.floor(sim.time / interval + 1e-9) + 1)
+        self.next_time = min(self.next_due.values())
+
+    def write(self, sim, due):
+        reading = [i for i in self.instruments if i.interval in due]
+        points = np.concatenate([i.points for i in reading])
+        values, support = sim.interpolate(points[:, 0], points[:, 1], FIELDS, support=True)
+        row, cells, first = [sim.time], [f"{sim.time:.9g}"], 0
+        for i in self.instruments:
+            if i.interval not in due:
+                row += [math.nan] * len(i.columns)
+                cells += [""] * len(i.columns)
+                continue
+            last = first + len(i.points)
+            readings = [float(v) for v in i.read(values[first:last], support[first:last])]
+            first = last
+            row += readings
+            cells += [f"{v:.12g}" for v in readings]  # 12 digits: rank-count comparisons to 1e-9 hold
+        self.rows.append(row)
+        if self.file:
+            self.writer.writerow(cells)
+            self.file.flush()
+
+    def finalise(self, sim, status):
+        if self.file:
+            self.file.close()
+
+    def summary(self, sim):
+        if not self.instruments:
+            return {}
+        points = {i.name: i.points.tolist() for i in self.instruments if i.kind != "level"}
+        lines = {i.name: {"x": i.x, "from": float(i.points[0, 1]), "to": float(i.points[-1, 1]),
+                          "step": LEVEL_STEP * sim.case.sph.spacing} for i in self.instruments if i.kind == "level"}
+        record = {"sample_points": points, "level_lines": lines}
+        drag = self.drag_coefficient(sim)
+        if drag:
+            record["drag"] = drag
+        return {"gauges": record}
+
+    def drag_coefficient(self, sim):
+        """Effective drag coefficient C_D = Fx / (0.5 rho0 u^2 h) at the drag peak, per metre of span.
+
+        Fx is the peak of the trailing moving average of the drag (forces.csv's Fx_avg, over
+        [output] average_window), at t_peak. h and u are the upstream wave gauge's elevation and velocity
+        meter's u averaged over the same trailing window (t_peak - window, t_peak], rows where the
+        instrument is dry left out. The upstream instruments are the level gauge and the velocity meter
+        nearest upstream of the girder's face (largest x below girder_x). Also: the bore's arrival at
+        the wave gauge (its first wet reading) with h and u there (u at the first wet reading of the
+        meter from then on), and the raw drag peak. None without a girder, forces or those instruments.
+        """
+        g = sim.case.geometry
+        upstream = {kind: max((i for i in self.instruments if i.kind == kind and i.x < g.girder_x),
+                              key=lambda i: i.x, default=None) for kind in ("level", "velocity")}
+        if self.forces is None or not self.forces.rows or None in upstream.values() or not self.rows:
+            return None
+        forces = np.array(self.forces.rows)
+        columns = self.forces.columns
+        t_force, fx, fx_avg = forces[:, 0], forces[:, columns.index("Fx")], forces[:, columns.index("Fx_avg")]
+        # NaN cells (dry, or not read at that row) drop out of every figure below
+        table = np.array(self.rows)
+        t = table[:, 0]
+        eta = table[:, self.columns.index(upstream["level"].columns[0])]
+        u = table[:, self.columns.index(upstream["velocity"].columns[0])]
+        window = sim.case.output.average_window
+        peak = int(np.argmax(fx_avg))
+        t_peak = t_force[peak]
+        since = t_peak - window * (1.0 - 1e-9)  # the window's first reading excluded, as in Fx_avg's samples
+        h = _mean_in(t, eta, since, t_peak)
+        u_peak = _mean_in(t, u, since, t_peak)
+        c_d = fx_avg[peak] / (0.5 * sim.rho0 * u_peak ** 2 * h) if h > 0 and u_peak != 0 else math.nan
+        wet = np.flatnonzero(np.isfinite(eta))
+        t_arrival = t[wet[0]] if len(wet) else math.nan
+        meter_wet = np.flatnonzero(np.isfinite(u) & (t >= t_arrival))
+        raw_peak = int(np.argmax(fx))
+        record = {
+            "rule": "C_D = Fx_avg_peak / (0.5 rho0 u^2 h); u, h: upstream gauges averaged over the same trailing "
+                    "window, dry rows left out",
+            "wave_gauge": upstream["level"].name, "velocity_meter": upstream["velocity"].name,
+            "average_window": window, "t_peak": t_peak, "Fx_avg_peak": fx_avg[peak], "u": u_peak, "h": h,
+            "C_D": c_d, "t_raw_peak": t_force[raw_peak], "Fx_raw_peak": fx[raw_peak],
+            "bore_arrival_time": t_arrival, "h_at_arrival": eta[wet[0]] if len(wet) else math.nan,
+            "u_after_arrival": u[meter_wet[0]] if len(meter_wet) else math.nan,
+            "t_u_after_arrival": t[meter_wet[0]] if len(meter_wet) else math.nan,
+        }
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else
+                    float(v) if isinstance(v, (float, np.floating)) else v) for k, v in record.items()}
+
+
+def _mean_in(t, values, after, until):
+    """Mean of the finite values with after < t <= until; NaN if none."""
+    inside = (t > after) & (t <= until + 1e-12) & np.isfinite(values)
+    return float(np.mean(values[inside])) if np.any(inside) else math.nan
