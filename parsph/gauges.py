@@ -49,14 +49,17 @@ def on_wall_shift(points, walls, spacing):
 
 
 def free_surface(heights, fraction):
-    """Free-surface elevation on a vertical line sampled upwards at `heights`: the highest height where the
-    water fraction is still SURFACE_FRACTION, linear between samples; NaN on a dry line."""
-    wet = np.flatnonzero(fraction >= SURFACE_FRACTION)
-    if len(wet) == 0:
+    """Free-surface elevation on a vertical line sampled upwards at `heights`: the top of its lowest wet
+    stretch, where the water fraction first falls back below SURFACE_FRACTION after reaching it (linear
+    between samples), so that spray above the water does not count; NaN on a dry line."""
+    wet = fraction >= SURFACE_FRACTION
+    if not np.any(wet):
         return math.nan
-    i = wet[-1]
-    if i == len(heights) - 1:
+    first = int(np.argmax(wet))
+    dry_above = np.flatnonzero(~wet[first:])
+    if len(dry_above) == 0:
         return float(heights[-1])
+    i = first + int(dry_above[0]) - 1  # the last wet sample of the stretch
     above = (fraction[i] - SURFACE_FRACTION) / (fraction[i] - fraction[i + 1])
     return float(heights[i] + above * (heights[i + 1] - heights[i]))
 

@@ -12,7 +12,7 @@ from mpi4py import MPI
 
 from helpers import TANK, merged
 from parsph.config import validate
-from parsph.gauges import Gauges
+from parsph.gauges import Gauges, free_surface
 from parsph.solver import Simulation
 
 G = 9.81
@@ -97,6 +97,14 @@ def test_velocity_meter_reads_a_uniformly_moving_block(comm, tmp_path):
     assert meter.columns == ["t [s]", "u_inside [m/s]", "v_inside [m/s]", "u_surface [m/s]", "v_surface [m/s]"]
     assert meter.rows[0][1:] == pytest.approx([0.3, -0.2, 0.3, -0.2], rel=1e-12)
     assert (tmp_path / "gauges.csv").read_text().splitlines()[1].split(",")[1:] == ["0.3", "-0.2", "0.3", "-0.2"]
+
+
+def test_free_surface_is_the_top_of_the_lowest_wet_stretch_not_spray_above_it():
+    heights = np.arange(10) * 0.01
+    # water from the bed, its surface between 0.04 and 0.05 m; a blob of spray at 0.07-0.08 m
+    fraction = np.array([0.5, 1.0, 1.0, 1.0, 0.8, 0.2, 0.0, 0.7, 0.7, 0.0])
+    assert free_surface(heights, fraction) == pytest.approx(0.04 + 0.01 * 0.3 / 0.6)
+    assert math.isnan(free_surface(heights, np.zeros(10)))
 
 
 def test_drag_coefficient_rule_on_known_series():

@@ -1,4 +1,5 @@
 """The girder case: buoyancy of a girder in still water, the lifting gate, and the bore's load history."""
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -82,6 +83,14 @@ end_time = 0.7
 [output]
 progress = false
 diagnostics_interval = 0.005
+[[gauges]]
+name = "wg"
+kind = "level"
+position = 0.3
+[[gauges]]
+name = "vm"
+kind = "velocity"
+position = [0.3, 0.01]
 """)
     done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(case), "--out", str(out / "run")],
                           capture_output=True, text=True, timeout=900)
@@ -122,3 +131,23 @@ def test_force_plot_is_drawn_from_the_runs_files(bore_run, tmp_path):
     out = plot_forces.plot([run_dir], tmp_path / "forces.png")
     pixels = matplotlib.image.imread(out)
     assert pixels.shape[0] > 100 and pixels.reshape(-1, pixels.shape[-1]).std(axis=0).max() > 0.05
+
+
+def test_bore_reaches_the_wave_gauge_with_the_surge_front_and_c_d_follows_from_the_files(bore_run):
+    forces, diagnostics, run_dir = bore_run
+    drag = json.loads((run_dir / "run.json").read_text())["gauges"]["drag"]
+    gauges = np.genfromtxt(run_dir / "gauges.csv", delimiter=",", names=True)
+    t, eta, u = gauges["t_s"], gauges["eta_wg_m"], gauges["u_vm_ms"]
+    front_at_gauge = diagnostics["t"][np.argmax(diagnostics["front_x"] >= 0.3)]
+    # the front counts water with 4 neighbours or more; the gauge already sees the stray particles running
+    # ahead of it (one particle fills 0.45 of the kernel's support at h = dx), so it may see them earlier
+    assert abs(drag["bore_arrival_time"] - front_at_gauge) < 0.03
+    assert drag["bore_arrival_time"] == t[np.argmax(np.isfinite(eta))] and drag["h_at_arrival"] > 0
+    # the rule of parsph.gauges.Gauges.drag_coefficient, recomputed from forces.csv and gauges.csv
+    peak = np.argmax(forces["Fx_avg_Nm"])
+    t_peak = forces["t_s"][peak]
+    window = (t > t_peak - 0.1 + 1e-9) & (t <= t_peak + 1e-9)
+    h, speed = np.nanmean(eta[window]), np.nanmean(u[window])
+    assert drag["t_peak"] == pytest.approx(t_peak) and drag["h"] == pytest.approx(h, rel=1e-6)
+    assert drag["C_D"] == pytest.approx(forces["Fx_avg_Nm"][peak] / (0.5 * 1000.0 * speed ** 2 * h), rel=1e-6)
+    assert speed > 0.3 and 0.0 < h < 0.15  # a bore running downstream, below the reservoir's depth
