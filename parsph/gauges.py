@@ -41,8 +41,8 @@ def on_wall_shift(points, walls, spacing):
         for s in range(len(walls.segments)):
             along = np.dot(point - start[s], walls.tangent[s])
             off = np.dot(point - start[s], walls.normal[s])
-            on_segment = -1e-9 <= along <= walls.length[s] + 1e-9
-            if on_segment and abs(off) <= ON_WALL * spacing and not any(np.allclose(n, walls.normal[s]) for n in normals):
+            on_wall = -1e-9 <= along <= walls.length[s] + 1e-9 and abs(off) <= ON_WALL * spacing
+            if on_wall and not any(np.allclose(n, walls.normal[s]) for n in normals):
                 normals.append(walls.normal[s])
                 moved[q] += (WALL_OFFSET * spacing - off) * walls.normal[s]
     return moved
