@@ -289,7 +289,7 @@ def _resolve_section(label, keys, given, source):
         problem = key.check(value)
         if problem:
             raise CaseError(f"{source}: {label} {name} = {value!r}: {problem}")
-        values[name] = float(value) if key.kind is float else value
+        values[name] = float(value) if key.kind is float else [float(v) for v in value] if key.kind is list else value
     return values
 
 
@@ -308,7 +308,7 @@ def _resolve_gauges(tables, source):
         kind = given.get("kind") if isinstance(given, dict) else None
         if kind is None:
             raise CaseError(f"{source}: missing required key 'kind' in {label} (one of {', '.join(map(repr, GAUGES))})")
-        if kind not in GAUGES:
+        if not isinstance(kind, str) or kind not in GAUGES:
             raise CaseError(f"{source}: {label} kind = {kind!r}: must be one of {', '.join(map(repr, GAUGES))}")
         values = _resolve_section(label, GAUGES[kind], given, source)
         if not re.fullmatch(r"\w+", values["name"], re.ASCII):
