@@ -13,7 +13,7 @@ FIELDS = ["p", "vx", "vy"]  # read at every gauge point, so that one interpolati
 ON_WALL = 0.25  # spacings: a gauge point this close to a wall's surface (either side) is on that wall ...
 WALL_OFFSET = 0.5  # spacings: ... and samples this far off the surface, on the water side
 LEVEL_STEP = 0.25  # spacings between the sample points of a level gauge's vertical line
-SURFACE_FRACTION = 0.5  # the free surface is where water fills this part of the kernel's support
+ARRIVAL_DEPTH = 1.0  # spacings of water at the wave gauge that mark the bore's arrival (stray particles less)
 
 
 @dataclass
@@ -48,20 +48,14 @@ def on_wall_shift(points, walls, spacing):
     return moved
 
 
-def free_surface(heights, fraction):
-    """Free-surface elevation on a vertical line sampled upwards at `heights`: the top of its lowest wet
-    stretch, where the water fraction first falls back below SURFACE_FRACTION after reaching it (linear
-    between samples), so that spray above the water does not count; NaN on a dry line."""
-    wet = fraction >= SURFACE_FRACTION
-    if not np.any(wet):
+def water_depth(heights, fraction):
+    """Water-equivalent depth on a vertical line sampled upwards at `heights`: the integral of the water
+    fraction along it (trapezoidal). For a column of still water this is its depth, the surface lying
+    where the fraction is 1/2; spray, air pockets and a disordered layer at the bed count by their
+    volume, not by where they are. NaN when no water is in reach of the line."""
+    if not np.any(fraction > 0.0):
         return math.nan
-    first = int(np.argmax(wet))
-    dry_above = np.flatnonzero(~wet[first:])
-    if len(dry_above) == 0:
-        return float(heights[-1])
-    i = first + int(dry_above[0]) - 1  # the last wet sample of the stretch
-    above = (fraction[i] - SURFACE_FRACTION) / (fraction[i] - fraction[i + 1])
-    return float(heights[i] + above * (heights[i + 1] - heights[i]))
+    return float(np.trapezoid(fraction, heights))
 
 
 def instrument(gauge, sim):
@@ -69,10 +63,11 @@ def instrument(gauge, sim):
     dx = sim.case.sph.spacing
     name = gauge.name
     if gauge.kind == "level":
+        # the whole height of the domain box, not moved off the bed: the integral needs the line straight
         heights = np.arange(sim.box[2], sim.box[3] + 1e-9 * dx, LEVEL_STEP * dx)
-        points = on_wall_shift(np.column_stack([np.full(len(heights), gauge.position), heights]), sim.walls, dx)
+        points = np.column_stack([np.full(len(heights), gauge.position), heights])
         return Instrument(name, gauge.kind, gauge.position, gauge.interval, [f"eta_{name} [m]"], points,
-                          lambda values, support: [free_surface(points[:, 1], support)])
+                          lambda values, support: [water_depth(heights, support)])
     if gauge.kind == "pressure_array":
         along = np.linspace(0.0, 1.0, gauge.count)[:, None]
         line = np.asarray(gauge.start, float) + along * (np.asarray(gauge.end, float) - np.asarray(gauge.start, float))
@@ -165,55 +160,56 @@ class Gauges(Plugin):
         return {"gauges": record}
 
     def drag_coefficient(self, sim):
-        """Effective drag coefficient C_D = Fx / (0.5 rho0 u^2 h) at the drag peak, per metre of span.
+        """Effective drag coefficient C_D = Fx / (0.5 rho0 u^2 h) of the bore, per metre of span.
 
-        Fx is the peak of the trailing moving average of the drag (forces.csv's Fx_avg, over
-        [output] average_window), at t_peak. h and u are the upstream wave gauge's elevation and velocity
-        meter's u averaged over the same trailing window (t_peak - window, t_peak], rows where the
-        instrument is dry left out. The upstream instruments are the level gauge and the velocity meter
-        nearest upstream of the girder's face (largest x below girder_x). Also: the bore's arrival at
-        the wave gauge (its first wet reading) with h and u there (u at the first wet reading of the
-        meter from then on), and the raw drag peak. None without a girder, forces or those instruments.
+        Fx is the peak of the trailing moving average of the drag (forces.csv's Fx_avg over
+        [output] average_window), at t_peak. h and u describe the incoming bore: the upstream wave
+        gauge's depth and velocity meter's u averaged over one averaging window from the bore's arrival
+        at the wave gauge (its first reading of at least ARRIVAL_DEPTH spacings), dry readings left out.
+        The upstream instruments are the level gauge and the velocity meter nearest upstream of the
+        girder's face (largest x below girder_x). Also recorded: h and u over the window of the peak,
+        and the raw drag peak. None without forces, those instruments, or a bore reaching the gauge.
         """
         g = sim.case.geometry
         upstream = {kind: max((i for i in self.instruments if i.kind == kind and i.x < g.girder_x),
                               key=lambda i: i.x, default=None) for kind in ("level", "velocity")}
         if self.forces is None or not self.forces.rows or None in upstream.values() or not self.rows:
             return None
-        forces = np.array(self.forces.rows)
-        columns = self.forces.columns
-        t_force, fx, fx_avg = forces[:, 0], forces[:, columns.index("Fx")], forces[:, columns.index("Fx_avg")]
         # NaN cells (dry, or not read at that row) drop out of every figure below
         table = np.array(self.rows)
         t = table[:, 0]
         eta = table[:, self.columns.index(upstream["level"].columns[0])]
         u = table[:, self.columns.index(upstream["velocity"].columns[0])]
+        arrived = np.flatnonzero(eta >= ARRIVAL_DEPTH * sim.case.sph.spacing)
+        if len(arrived) == 0:
+            return None
+        forces = np.array(self.forces.rows)
+        columns = self.forces.columns
+        t_force, fx, fx_avg = forces[:, 0], forces[:, columns.index("Fx")], forces[:, columns.index("Fx_avg")]
         window = sim.case.output.average_window
-        peak = int(np.argmax(fx_avg))
+        t_arrival = t[arrived[0]]
+        # a window of readings as Fx_avg averages its samples: the first one excluded
+        bore_until = t_arrival + window * (1.0 - 1e-9)
+        h_bore, u_bore = _mean_in(t, eta, t_arrival, bore_until), _mean_in(t, u, t_arrival, bore_until)
+        peak, raw_peak = int(np.argmax(fx_avg)), int(np.argmax(fx))
         t_peak = t_force[peak]
-        since = t_peak - window * (1.0 - 1e-9)  # the window's first reading excluded, as in Fx_avg's samples
-        h = _mean_in(t, eta, since, t_peak)
-        u_peak = _mean_in(t, u, since, t_peak)
-        c_d = fx_avg[peak] / (0.5 * sim.rho0 * u_peak ** 2 * h) if h > 0 and u_peak != 0 else math.nan
-        wet = np.flatnonzero(np.isfinite(eta))
-        t_arrival = t[wet[0]] if len(wet) else math.nan
-        meter_wet = np.flatnonzero(np.isfinite(u) & (t >= t_arrival))
-        raw_peak = int(np.argmax(fx))
+        since = t_peak - window * (1.0 - 1e-9)
         record = {
-            "rule": "C_D = Fx_avg_peak / (0.5 rho0 u^2 h); u, h: upstream gauges averaged over the same trailing "
-                    "window, dry rows left out",
+            "rule": "C_D = Fx_avg_peak / (0.5 rho0 u_bore^2 h_bore); u_bore, h_bore: upstream gauges averaged "
+                    "over the averaging window from the bore's arrival at the wave gauge, dry readings left out",
             "wave_gauge": upstream["level"].name, "velocity_meter": upstream["velocity"].name,
-            "average_window": window, "t_peak": t_peak, "Fx_avg_peak": fx_avg[peak], "u": u_peak, "h": h,
-            "C_D": c_d, "t_raw_peak": t_force[raw_peak], "Fx_raw_peak": fx[raw_peak],
-            "bore_arrival_time": t_arrival, "h_at_arrival": eta[wet[0]] if len(wet) else math.nan,
-            "u_after_arrival": u[meter_wet[0]] if len(meter_wet) else math.nan,
-            "t_u_after_arrival": t[meter_wet[0]] if len(meter_wet) else math.nan,
+            "average_window": window, "arrival_depth": ARRIVAL_DEPTH * sim.case.sph.spacing,
+            "bore_arrival_time": t_arrival, "h_bore": h_bore, "u_bore": u_bore,
+            "t_peak": t_peak, "Fx_avg_peak": fx_avg[peak],
+            "C_D": fx_avg[peak] / (0.5 * sim.rho0 * u_bore ** 2 * h_bore),
+            "h_at_peak": _mean_in(t, eta, since, t_peak), "u_at_peak": _mean_in(t, u, since, t_peak),
+            "t_raw_peak": t_force[raw_peak], "Fx_raw_peak": fx[raw_peak],
         }
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else
-                    float(v) if isinstance(v, (float, np.floating)) else v) for k, v in record.items()}
+                    float(v) if isinstance(v, float) else v) for k, v in record.items()}
 
 
 def _mean_in(t, values, after, until):
-    """Mean of the finite values with after < t <= until; NaN if none."""
-    inside = (t > after) & (t <= until + 1e-12) & np.isfinite(values)
+    """Mean of the finite values with after <= t <= until; NaN if none."""
+    inside = (t >= after) & (t <= until + 1e-12) & np.isfinite(values)
     return float(np.mean(values[inside])) if np.any(inside) else math.nan

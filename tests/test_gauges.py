@@ -12,7 +12,7 @@ from mpi4py import MPI
 
 from helpers import TANK, merged
 from parsph.config import validate
-from parsph.gauges import Gauges, free_surface
+from parsph.gauges import Gauges, water_depth
 from parsph.solver import Simulation
 
 G = 9.81
@@ -26,7 +26,7 @@ STILL_GAUGES = [
     # on the left wall, from its corner with the floor: sampled half a spacing off the surfaces
     {"name": "wall", "kind": "pressure_array", "start": [0.0, 0.0], "end": [0.0, 0.07], "count": 3, "interval": 0.1},
     {"name": "wg", "kind": "level", "position": 0.1, "interval": 0.1},
-    {"name": "wg_wall", "kind": "level", "position": 0.2, "interval": 0.1},  # on the right wall
+    {"name": "wg_side", "kind": "level", "position": 0.19, "interval": 0.1},  # two smoothing lengths off the wall
     {"name": "air", "kind": "pressure", "position": [0.1, 0.13], "interval": 0.1},  # 3 cm above the water
     {"name": "vm", "kind": "velocity", "position": [0.1, 0.05], "interval": 0.1},
 ]
@@ -70,7 +70,7 @@ def test_wall_probes_sample_half_a_spacing_into_the_water_and_read_its_pressure(
 
 def test_level_gauges_read_the_still_water_depth_within_half_a_spacing(still_tank):
     _, _, last = still_tank
-    for name in ("wg", "wg_wall"):
+    for name in ("wg", "wg_side"):
         print(name, "error in spacings", (last[f"eta_{name} [m]"] - H) / DX)
         assert abs(last[f"eta_{name} [m]"] - H) < 0.5 * DX
 
@@ -99,36 +99,38 @@ def test_velocity_meter_reads_a_uniformly_moving_block(comm, tmp_path):
     assert (tmp_path / "gauges.csv").read_text().splitlines()[1].split(",")[1:] == ["0.3", "-0.2", "0.3", "-0.2"]
 
 
-def test_free_surface_is_the_top_of_the_lowest_wet_stretch_not_spray_above_it():
-    heights = np.arange(10) * 0.01
-    # water from the bed, its surface between 0.04 and 0.05 m; a blob of spray at 0.07-0.08 m
-    fraction = np.array([0.5, 1.0, 1.0, 1.0, 0.8, 0.2, 0.0, 0.7, 0.7, 0.0])
-    assert free_surface(heights, fraction) == pytest.approx(0.04 + 0.01 * 0.3 / 0.6)
-    assert math.isnan(free_surface(heights, np.zeros(10)))
+def test_water_depth_counts_spray_and_gaps_by_their_volume():
+    heights = np.arange(11) * 0.01
+    # a column 0.04 m deep (fraction 1/2 at its surface), a dry gap, then spray holding 0.02 m of water
+    fraction = np.array([1.0, 1.0, 1.0, 1.0, 0.5, 0.0, 0.0, 0.5, 1.0, 0.5, 0.0])
+    assert water_depth(heights, fraction) == pytest.approx(0.04 + 0.02)
+    assert math.isnan(water_depth(heights, np.zeros(11)))
 
 
 def test_drag_coefficient_rule_on_known_series():
-    # synthetic rows: drag average peaks at t = 0.30 s (40 N/m); in (0.2, 0.3] the gauges read h = 0.08 m,
-    # u = 1.5 m/s; before 0.1 s they are dry
+    # synthetic rows every 0.01 s: a stray particle at 0.09 s (less than a spacing of water), the bore from
+    # 0.10 s: h = 0.05 m and u = 2.0 m/s over [0.10, 0.20), meter dry at 0.10 s; the drag average peaks at
+    # t = 0.30 s (40 N/m), where the gauges read h = 0.08 m, u = 1.5 m/s over (0.20, 0.30]
     t = np.round(np.arange(0, 0.5001, 0.01), 6)
     fx_avg = 40.0 - 100.0 * np.abs(t - 0.3)
     forces = SimpleNamespace(columns=["t", "Fx", "Fx_avg"], rows=np.column_stack([t, fx_avg + 1.0, fx_avg]).tolist())
-    eta = np.where(t < 0.1, np.nan, np.where((t > 0.2) & (t <= 0.3), 0.08, 0.05))
-    u = np.where(t < 0.12, np.nan, np.where((t > 0.2) & (t <= 0.3), 1.5, 1.0))
+    eta = np.where(t < 0.1, np.nan, np.where(t > 0.2 + 1e-9, 0.08, 0.05))
+    eta[9] = 0.002
+    u = np.where(t < 0.105, np.nan, np.where(t > 0.2 + 1e-9, 1.5, 2.0))
     gauges = Gauges("unused", (), forces)
     gauges.instruments = [SimpleNamespace(name="wg", kind="level", x=1.4, columns=["eta_wg [m]"]),
                           SimpleNamespace(name="far", kind="level", x=0.5, columns=["eta_far [m]"]),
                           SimpleNamespace(name="vm", kind="velocity", x=1.4, columns=["u_vm [m/s]", "v_vm [m/s]"])]
     gauges.columns = ["t [s]", "eta_wg [m]", "eta_far [m]", "u_vm [m/s]", "v_vm [m/s]"]
     gauges.rows = np.column_stack([t, eta, np.zeros_like(t), u, np.zeros_like(t)]).tolist()
-    sim = SimpleNamespace(case=SimpleNamespace(geometry=SimpleNamespace(girder_x=1.5),
+    sim = SimpleNamespace(case=SimpleNamespace(geometry=SimpleNamespace(girder_x=1.5), sph=SimpleNamespace(spacing=0.01),
                                                output=SimpleNamespace(average_window=0.1)), rho0=1000.0)
     drag = gauges.drag_coefficient(sim)
-    assert drag["wave_gauge"] == "wg" and drag["t_peak"] == pytest.approx(0.3)
-    assert drag["h"] == pytest.approx(0.08) and drag["u"] == pytest.approx(1.5)
-    assert drag["C_D"] == pytest.approx(40.0 / (0.5 * 1000.0 * 1.5 ** 2 * 0.08))
-    assert drag["bore_arrival_time"] == pytest.approx(0.1) and drag["h_at_arrival"] == pytest.approx(0.05)
-    assert drag["t_u_after_arrival"] == pytest.approx(0.12) and drag["u_after_arrival"] == pytest.approx(1.0)
+    assert drag["wave_gauge"] == "wg" and drag["bore_arrival_time"] == pytest.approx(0.1)
+    assert drag["h_bore"] == pytest.approx(0.05) and drag["u_bore"] == pytest.approx(2.0)
+    assert drag["t_peak"] == pytest.approx(0.3) and drag["Fx_avg_peak"] == pytest.approx(40.0)
+    assert drag["C_D"] == pytest.approx(40.0 / (0.5 * 1000.0 * 2.0 ** 2 * 0.05))
+    assert drag["h_at_peak"] == pytest.approx(0.08) and drag["u_at_peak"] == pytest.approx(1.5)
     assert drag["t_raw_peak"] == pytest.approx(0.3) and drag["Fx_raw_peak"] == pytest.approx(41.0)
 
 

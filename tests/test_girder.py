@@ -139,15 +139,16 @@ def test_bore_reaches_the_wave_gauge_with_the_surge_front_and_c_d_follows_from_t
     gauges = np.genfromtxt(run_dir / "gauges.csv", delimiter=",", names=True)
     t, eta, u = gauges["t_s"], gauges["eta_wg_m"], gauges["u_vm_ms"]
     front_at_gauge = diagnostics["t"][np.argmax(diagnostics["front_x"] >= 0.3)]
-    # the front counts water with 4 neighbours or more; the gauge already sees the stray particles running
-    # ahead of it (one particle fills 0.45 of the kernel's support at h = dx), so it may see them earlier
+    # both count water at the gauge's x: the front as particles with 4 neighbours or more, the gauge as
+    # a spacing (5 mm) of water-equivalent depth, which stray particles ahead of the front may already
+    # hold (measured: the gauge 18 ms ahead of the front's 5 ms diagnostics rows)
     assert abs(drag["bore_arrival_time"] - front_at_gauge) < 0.03
-    assert drag["bore_arrival_time"] == t[np.argmax(np.isfinite(eta))] and drag["h_at_arrival"] > 0
+    assert drag["bore_arrival_time"] == t[np.argmax(eta >= 0.005)]
     # the rule of parsph.gauges.Gauges.drag_coefficient, recomputed from forces.csv and gauges.csv
+    bore = (t >= drag["bore_arrival_time"] - 1e-9) & (t < drag["bore_arrival_time"] + 0.1 - 1e-9)
+    h, speed = np.nanmean(eta[bore]), np.nanmean(u[bore])
     peak = np.argmax(forces["Fx_avg_Nm"])
-    t_peak = forces["t_s"][peak]
-    window = (t > t_peak - 0.1 + 1e-9) & (t <= t_peak + 1e-9)
-    h, speed = np.nanmean(eta[window]), np.nanmean(u[window])
-    assert drag["t_peak"] == pytest.approx(t_peak) and drag["h"] == pytest.approx(h, rel=1e-6)
+    assert drag["t_peak"] == pytest.approx(forces["t_s"][peak]) and drag["h_bore"] == pytest.approx(h, rel=1e-6)
     assert drag["C_D"] == pytest.approx(forces["Fx_avg_Nm"][peak] / (0.5 * 1000.0 * speed ** 2 * h), rel=1e-6)
-    assert speed > 0.3 and 0.0 < h < 0.15  # a bore running downstream, below the reservoir's depth
+    # a bore running downstream, below the reservoir's depth, at about Ritter's 2 sqrt(g H) = 2.4 m/s or less
+    assert 0.3 < speed < 2.5 and 0.005 < h < 0.15
