@@ -88,7 +88,7 @@ class Gauges(Plugin):
     A row reads all gauges due at its time from one Simulation.interpolate call (one reduction), so the
     readings do not depend on the rank count. A gauge whose interval has not come round at a row's time
     is blank in the file and NaN in `rows`; NaN in the file means no water within the kernel's reach (at
-    a level gauge: no height where water fills half the support). Every rank keeps the rows in `rows`
+    a level gauge: of any point of its line). Every rank keeps the rows in `rows`
     (floats, in the order of the headers in `columns`). With the girder's BodyForces plugin as `forces`,
     summary() also gives the effective drag coefficient (see drag_coefficient).
     """
