@@ -75,12 +75,17 @@ def install_stop_handlers(sim):
 
 def build_plugins(case, out_dir, quiet, hdf5_mode):
     """The outputs of a run, in the order they act after a step (the checkpoint last, so it records them)."""
+    from .gauges import Gauges
     from .outputs import (BodyForces, Checkpoint, DiagnosticsCSV, ParticleOutput, Progress, RunRecord,
                           SeriesHDF5)
     o = case.output
     series = [DiagnosticsCSV(out_dir, o.diagnostics_interval)]
+    forces = None
     if case.geometry.girder:
-        series.append(BodyForces(out_dir, "girder", o.forces_interval, o.average_window, case.geometry.span))
+        forces = BodyForces(out_dir, "girder", o.forces_interval, o.average_window, case.geometry.span)
+        series.append(forces)
+    if case.gauges:
+        series.append(Gauges(out_dir, case.gauges, forces))
     plugins = [RunRecord(out_dir, {"hdf5_mode": hdf5_mode}), *series]
     if o.particles_interval:
         plugins.append(ParticleOutput(out_dir, o.particles_interval, hdf5_mode, o.vtk))

@@ -50,6 +50,10 @@ class Plugin:
     def finalise(self, sim, status):
         pass
 
+    def summary(self, sim):
+        """Figures for run.json (merged at its top level by RunRecord); none by default."""
+        return {}
+
 
 class CSVSeries(Plugin):
     """A time series written by rank 0 as CSV rows (flushed each row) and kept in memory for series.h5.
@@ -77,7 +81,7 @@ class CSVSeries(Plugin):
             self.file = open(self.path, "w", newline="")
             self.writer = csv.writer(self.file)
             self.writer.writerow(self.header())
-            self.writer.writerows([f"{v:.10g}" for v in row] for row in rows)
+            self.writer.writerows(["" if math.isnan(v) else f"{v:.12g}" for v in row] for row in rows)
             self.file.flush()
 
     def start(self, sim):
@@ -89,15 +93,18 @@ class CSVSeries(Plugin):
         rows = []
         if sim.domain.rank == 0 and self.path.exists():
             with open(self.path, newline="") as f:
-                rows = [[float(v) for v in row] for row in list(csv.reader(f))[1:] if row]
+                rows = [[float(v) if v else math.nan for v in row] for row in list(csv.reader(f))[1:] if row]
         self._open(sim, [row for row in rows if row[0] <= sim.time * (1 + 1e-12)])
 
     def append(self, row):
+        self.append_text([f"{v:.10g}" for v in row])
+
+    def append_text(self, cells):
+        """Write a row of formatted cells ('' for no value); the memory copy holds what the CSV holds, so
+        series.h5 and a restarted run's rows agree with the file."""
         if self.file:
-            text = [f"{v:.10g}" for v in row]
-            # the memory copy holds what the CSV holds, so series.h5 and a restarted run's rows agree with it
-            self.rows.append([float(v) for v in text])
-            self.writer.writerow(text)
+            self.rows.append([float(v) if v else math.nan for v in cells])
+            self.writer.writerow(cells)
             self.file.flush()
 
     def finalise(self, sim, status):
@@ -128,6 +135,7 @@ class BodyForces(CSVSeries):
     Per metre of span (N/m, N m/m) and, for Fx and Fy, in newtons for the model span; the trailing
     moving average over `window` seconds (the paper plots 0.1 s averages); and a second, independent
     estimate from the SPH-interpolated pressure integrated over the body's outline (suffix _p).
+    Every row is also kept in `rows` (floats, in the order of `columns`).
     """
 
     name = "forces"
@@ -294,7 +302,8 @@ def file_attributes(sim, **extra):
 
 
 class RunRecord(Plugin):
-    """run.json: the resolved case, code version, counts and performance; rewritten at start and end."""
+    """run.json: the resolved case, code version, counts, performance and every plugin's summary();
+    rewritten at start and end."""
 
     def __init__(self, out_dir, extra=None):
         super().__init__()
@@ -337,6 +346,8 @@ class RunRecord(Plugin):
             "particle_steps_per_second": sim.particle_evaluations / sim.wall_seconds if sim.wall_seconds else None,
             **self.extra,
         }
+        for plugin in sim.plugins:
+            record.update(plugin.summary(sim))
         tmp = self.path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(record, indent=2))
         tmp.replace(self.path)

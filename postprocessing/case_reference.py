@@ -1,5 +1,5 @@
 """The case-file reference (every section and key with unit, default, allowed values and meaning) as Markdown,
-generated from parsph/config.py's SCHEMA and GEOMETRY so that the README cannot drift from the parser.
+generated from parsph/config.py's SCHEMA, GEOMETRY and GAUGES so that the README cannot drift from the parser.
 
 Usage: python postprocessing/case_reference.py                  # print the Markdown
        python postprocessing/case_reference.py --write README.md  # replace the text between the markers
@@ -13,7 +13,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from parsph.config import GEOMETRY, REQUIRED, SCHEMA  # noqa: E402
+from parsph.config import GAUGES, GEOMETRY, REQUIRED, SCHEMA  # noqa: E402
 
 START = "<!-- case-reference:start -->"
 END = "<!-- case-reference:end -->"
@@ -58,10 +58,12 @@ def _table(keys):
 
 
 def sections():
-    """[(heading, keys)] in case-file order: [case], [geometry] per type, then the other sections."""
+    """[(heading, keys)] in case-file order: [case], [geometry] per type, the other sections, then the
+    [[gauges]] tables per kind."""
     out = [("[case]", SCHEMA["case"])]
     out += [(f'[geometry] with type = "{kind}"', keys) for kind, keys in GEOMETRY.items()]
     out += [(f"[{name}]", keys) for name, keys in SCHEMA.items() if name != "case"]
+    out += [(f'[[gauges]] with kind = "{kind}"', keys) for kind, keys in GAUGES.items()]
     return out
 
 

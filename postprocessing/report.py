@@ -93,8 +93,10 @@ def blocks_for(run_dir, forces_png, shots, gif, summary, base):
                    f"parsph {record.get('parsph_version', '?')}; run directory `{run_dir}`."))
 
     b.append(("h2", "Parameters"))
-    rows = [[f"[{section}]", ", ".join(f"{k} = {_fmt(v)}" for k, v in values.items())]
-            for section, values in case.items()]
+    # a section is a table, or (the [[gauges]]) a list of tables
+    rows = [[f"[[{section}]]" if isinstance(values, list) else f"[{section}]",
+             ", ".join(f"{k} = {_fmt(v)}" for k, v in table.items())]
+            for section, values in case.items() for table in (values if isinstance(values, list) else [values])]
     b.append(("table", ["section", "values (resolved, defaults included)"], rows))
     derived = record.get("derived", {})
     units = {"smoothing_length": "m", "sound_speed_c0": "m/s", "tait_B": "Pa", "repulsion_strength_D": "m^2/s^2",

@@ -37,7 +37,8 @@ def merged(base, **sections):
 
 
 def toml_text(raw):
-    """A raw case (sections of scalars and lists) as TOML text, for the tests that run the command line."""
+    """A raw case (tables of scalars and lists, or lists of such tables) as TOML text, for the tests that
+    run the command line."""
     def literal(value):
         if isinstance(value, bool):
             return "true" if value else "false"
@@ -46,8 +47,10 @@ def toml_text(raw):
         if isinstance(value, list):
             return "[" + ", ".join(map(literal, value)) + "]"
         return repr(value)
-    return "".join(f"[{section}]\n" + "".join(f"{key} = {literal(v)}\n" for key, v in values.items())
-                   for section, values in raw.items())
+    def table(header, values):
+        return f"{header}\n" + "".join(f"{key} = {literal(v)}\n" for key, v in values.items())
+    return "".join("".join(table(f"[[{section}]]", t) for t in values) if isinstance(values, list)
+                   else table(f"[{section}]", values) for section, values in raw.items())
 
 
 def tank_case(**sections):

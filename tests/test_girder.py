@@ -1,4 +1,5 @@
 """The girder case: buoyancy of a girder in still water, the lifting gate, and the bore's load history."""
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -73,11 +74,16 @@ def test_forces_csv_has_the_load_cell_rate_and_the_papers_columns(bore_run):
 
 
 def test_drag_peaks_when_the_bore_arrives(bore_run):
-    forces, diagnostics, _ = bore_run
+    forces, diagnostics, run_dir = bore_run
     arrival = diagnostics["t"][np.argmax(diagnostics["front_x"] >= 0.4)]
     assert 0.1 < arrival < 0.6
     t, fx = forces["t_s"], forces["Fx_Nm"]
-    assert np.all(np.abs(fx[t < arrival - 0.01]) < 1e-9)  # no water, no load
+    # no load before any water is within reach of the wave gauge 0.1 m upstream (stray drops run ahead of
+    # the front and may strike the girder before it)
+    gauges = np.genfromtxt(run_dir / "gauges.csv", delimiter=",", names=True)
+    first_water_upstream = gauges["t_s"][np.argmax(np.isfinite(gauges["eta_wg_m"]))]
+    assert 0.1 < first_water_upstream < arrival
+    assert np.all(np.abs(fx[t < first_water_upstream]) < 1e-9)
     after = (t > arrival) & (t < arrival + 0.15)
     assert fx[after].max() > 5.0  # N/m: the bore's front on a 3 cm face, rho u^2 d ~ 1000 * 1.5^2 * 0.03 = 67
     assert np.mean(fx[after]) > 0.0  # pushed downstream
@@ -93,3 +99,24 @@ def test_force_plot_is_drawn_from_the_runs_files(bore_run, tmp_path):
     out = plot_forces.plot([run_dir], tmp_path / "forces.png")
     pixels = matplotlib.image.imread(out)
     assert pixels.shape[0] > 100 and pixels.reshape(-1, pixels.shape[-1]).std(axis=0).max() > 0.05
+
+
+def test_bore_reaches_the_wave_gauge_with_the_surge_front_and_c_d_follows_from_the_files(bore_run):
+    forces, diagnostics, run_dir = bore_run
+    drag = json.loads((run_dir / "run.json").read_text())["gauges"]["drag"]
+    gauges = np.genfromtxt(run_dir / "gauges.csv", delimiter=",", names=True)
+    t, eta, u = gauges["t_s"], gauges["eta_wg_m"], gauges["u_vm_ms"]
+    front_at_gauge = diagnostics["t"][np.argmax(diagnostics["front_x"] >= 0.3)]
+    # both count water at the gauge's x: the front as particles with 4 neighbours or more, the gauge as
+    # a spacing (5 mm) of water-equivalent depth, which stray particles ahead of the front may already
+    # hold (measured: the gauge 18 ms ahead of the front's 5 ms diagnostics rows)
+    assert abs(drag["bore_arrival_time"] - front_at_gauge) < 0.03
+    assert drag["bore_arrival_time"] == t[np.argmax(eta >= 0.005)]
+    # the rule of parsph.gauges.Gauges.drag_coefficient, recomputed from forces.csv and gauges.csv
+    bore = (t >= drag["bore_arrival_time"] - 1e-9) & (t < drag["bore_arrival_time"] + 0.1 - 1e-9)
+    h, speed = np.nanmean(eta[bore]), np.nanmean(u[bore])
+    peak = np.argmax(forces["Fx_avg_Nm"])
+    assert drag["t_peak"] == pytest.approx(forces["t_s"][peak]) and drag["h_bore"] == pytest.approx(h, rel=1e-6)
+    assert drag["C_D"] == pytest.approx(forces["Fx_avg_Nm"][peak] / (0.5 * 1000.0 * speed ** 2 * h), rel=1e-6)
+    # a bore running downstream, below the reservoir's depth, at about Ritter's 2 sqrt(g H) = 2.4 m/s or less
+    assert 0.3 < speed < 2.5 and 0.005 < h < 0.15

@@ -217,9 +217,18 @@ def test_readme_lists_every_key_the_parser_accepts():
         assert listed.get(f'[geometry] with type = "{kind}"') == _parser_keys({**minimal, "geometry": geometry},
                                                                               "geometry")
     for section in sections:
-        if section != "geometry":
+        if section not in ("geometry", "gauges"):
             assert listed.get(f"[{section}]") == _parser_keys({**minimal, "geometry": tank}, section), section
-    assert len(listed) == len(sections) - 1 + len(types)
+    with pytest.raises(CaseError) as error:
+        validate({**minimal, "geometry": tank, "gauges": [{"name": "g", "kind": "no_such_kind"}]})
+    kinds = re.findall(r"'(\w+)'", str(error.value).split("must be one of", 1)[1])
+    assert {"pressure", "velocity", "level", "pressure_array"} <= set(kinds)
+    for kind in kinds:
+        with pytest.raises(CaseError) as error:
+            validate({**minimal, "geometry": tank, "gauges": [{"name": "g", "kind": kind, "no_such_key": 1}]})
+        accepted = set(re.search(r"known: (.*)$", str(error.value)).group(1).split(", "))
+        assert listed.get(f'[[gauges]] with kind = "{kind}"') == accepted, kind
+    assert len(listed) == len(sections) - 2 + len(types) + len(kinds)
 
 
 def test_case_reference_write_replaces_only_the_marked_text(tmp_path):
