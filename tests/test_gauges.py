@@ -1,16 +1,14 @@
 """Virtual instruments against still water, a uniformly moving block and a second rank; the C_D rule."""
 import json
 import math
-import shutil
 import subprocess
-import sys
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from helpers import TANK, merged
+from helpers import TANK, merged, parsph_command, toml_text
 from parsph.config import validate
 from parsph.gauges import Gauges, water_depth
 from parsph.solver import Simulation
@@ -135,57 +133,26 @@ def test_drag_coefficient_rule_on_known_series():
     assert drag["t_raw_peak"] == pytest.approx(0.3) and drag["Fx_raw_peak"] == pytest.approx(41.0)
 
 
-DAM_BREAK_WITH_GAUGES = """
-[case]
-name = "gauges_mpi"
-[geometry]
-type = "tank"
-length = 0.4
-wall_height = 0.15
-water_length = 0.1
-water_height = 0.1
-[sph]
-spacing = 0.004
-[time]
-end_time = 0.06
-[output]
-progress = false
-diagnostics_interval = 0.01
-[[gauges]]
-name = "bed"
-kind = "pressure_array"
-start = [0.02, 0.0]
-end = [0.38, 0.0]
-count = 7
-interval = 0.005
-[[gauges]]
-name = "wg_res"
-kind = "level"
-position = 0.05
-interval = 0.005
-[[gauges]]
-name = "wg_front"
-kind = "level"
-position = 0.13
-[[gauges]]
-name = "vm"
-kind = "velocity"
-position = [0.11, 0.01]
-interval = 0.005
-"""
+DAM_BREAK_WITH_GAUGES = merged(TANK, case={"name": "gauges_mpi"}, geometry={"length": 0.4, "water_length": 0.1},
+                               sph={"spacing": 0.004}, time={"end_time": 0.06},
+                               output={"diagnostics_interval": 0.01, "particles_interval": 0.0})
+DAM_BREAK_WITH_GAUGES["gauges"] = [
+    {"name": "bed", "kind": "pressure_array", "start": [0.02, 0.0], "end": [0.38, 0.0], "count": 7, "interval": 0.005},
+    {"name": "wg_res", "kind": "level", "position": 0.05, "interval": 0.005},
+    {"name": "wg_front", "kind": "level", "position": 0.13},
+    {"name": "vm", "kind": "velocity", "position": [0.11, 0.01], "interval": 0.005},
+]
 
 
 @pytest.mark.mpi
 def test_gauges_csv_is_the_same_on_one_and_two_ranks(tmp_path):
-    mpiexec = shutil.which("mpiexec")
-    assert mpiexec, "mpiexec is not on PATH: run_scripts/setup_env.sh installs MPICH"
     case = tmp_path / "case.toml"
-    case.write_text(DAM_BREAK_WITH_GAUGES)
+    case.write_text(toml_text(DAM_BREAK_WITH_GAUGES))
     tables = {}
     for ranks in (1, 2):
         out = tmp_path / f"out{ranks}"
-        done = subprocess.run([mpiexec, "-n", str(ranks), sys.executable, "-m", "parsph.cli", "run", str(case),
-                               "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=300)
+        done = subprocess.run(parsph_command(ranks, "run", case, "--out", out, "--quiet"), capture_output=True,
+                              text=True, timeout=300)
         assert done.returncode == 0, done.stderr
         lines = (out / "gauges.csv").read_text().splitlines()
         header = lines[0].split(",")

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import TANK, merged, mpirun, parsph_command
+from helpers import TANK, merged, mpirun, parsph_command, toml_text
 
 pytestmark = pytest.mark.mpi
 
@@ -85,23 +85,9 @@ def test_an_exception_on_one_rank_ends_the_job(tmp_path):
 
 def test_cli_on_two_ranks_writes_the_one_rank_diagnostics(tmp_path):
     case = tmp_path / "case.toml"
-    case.write_text("""
-[case]
-name = "cli_mpi"
-[geometry]
-type = "tank"
-length = 0.4
-wall_height = 0.15
-water_length = 0.1
-water_height = 0.1
-[sph]
-spacing = 0.004
-[time]
-end_time = 0.05
-[output]
-progress = false
-diagnostics_interval = 0.005
-""")
+    case.write_text(toml_text(merged(TANK, case={"name": "cli_mpi"}, geometry={"length": 0.4, "water_length": 0.1},
+                                     sph={"spacing": 0.004}, time={"end_time": 0.05},
+                                     output={"diagnostics_interval": 0.005})))
     rows = {}
     for ranks in (1, 2):
         out = tmp_path / f"out{ranks}"
