@@ -197,7 +197,7 @@ class Simulation:
         with self.phase("pass 1"):
             pass_one(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, g.cell_of, g.cell_start, g.order,
                      g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y, P.n_neigh)
-        with self.phase("halo"):
+        with self.phase("strain exchange"):
             self.domain.update_halo(P)
         with self.phase("ghosts"):
             mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)

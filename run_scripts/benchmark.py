@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "migration", "rebalance", "sort by cell",
+PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exchange", "migration", "rebalance", "sort by cell",
           "integration", "pressure", "reductions")
 
 
@@ -89,6 +89,7 @@ def measure(args):
         "neighbours": statistics.median(pair_rates) / median * n_particles / n_water,
         "bytes_per_particle": peak / n_particles, "phases": phase_runs[best],
         "load_ratio": sim.domain.load_ratio(P.owned("kind")), "io": io,
+        "halo_rows": int(sim.domain.sum([P.n_halo])[0]),
     }
 
 
@@ -134,7 +135,7 @@ def report(result):
     print(f"  particle-steps per second: {result['rate'] / 1e6:.3f} M (median; runs "
           f"{', '.join(f'{r / 1e6:.3f}' for r in result['rates'])})")
     print(f"  neighbour pairs per second: {result['pair_rate'] / 1e6:.2f} M; mean neighbours per water particle "
-          f"{result['neighbours']:.1f}; load ratio {result['load_ratio']:.3f}")
+          f"{result['neighbours']:.1f}; load ratio {result['load_ratio']:.3f}; halo rows {result['halo_rows']}")
     print(f"  peak memory above start-up: {result['bytes_per_particle']:.0f} B per particle")
     total = sum(result["phases"].values())
     print("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in result["phases"].items() if t > 0)
