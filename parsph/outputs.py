@@ -267,10 +267,7 @@ class Checkpoint(Plugin):
         self.written = []
 
     def start(self, sim):
-        if sim.domain.rank == 0:
-            self.folder.mkdir(exist_ok=True)
         self.last_wall = sim.wall_clock
-        sim.domain.comm.Barrier()
 
     def resume(self, sim, state):
         self.start(sim)
@@ -283,6 +280,9 @@ class Checkpoint(Plugin):
             self.write(sim)
 
     def write(self, sim):
+        if sim.domain.rank == 0:
+            self.folder.mkdir(exist_ok=True)
+        sim.domain.comm.Barrier()
         path = self.folder / f"checkpoint_{sim.step_count:09d}.h5"
         states = {type(p).__name__: p.state() for p in self.plugins if p is not self}
         sim.save_checkpoint(path, self.mode, states)
