@@ -12,11 +12,8 @@ the walls are the line cells of walls.pvd in black. --time picks the output near
 the first). --view girder centres a 2-D view on the girder (from run.json's geometry) instead of the
 whole flume. Reads only the run's output files.
 
-Tested with Debian's ParaView 5.11 only as far as a machine without a display allows: reading both
-.pvd files and selecting the water (--count) run under pvbatch; anything that renders (the view, the
-time step, --screenshot, --state) aborts there for want of an X server, so those lines are written from
-the paraview.simple documentation and have not been run. Debian's build renders through X only: on a
-headless machine use xvfb-run, or a ParaView built with EGL/OSMesa (--force-offscreen-rendering).
+Tested with Debian's ParaView 5.11 (pvbatch), which renders through X only: on a headless machine run
+it under xvfb-run (as the tests do), or use a ParaView built with EGL/OSMesa.
 """
 import argparse
 import json
@@ -87,7 +84,7 @@ def count_water(run_dir):
     return counts
 
 
-def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
+def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0, size=(1800, 400)):
     """Build the pipeline and the view; returns (view, time shown)."""
     particles, water, walls, times = open_sources(run_dir)
 
@@ -144,19 +141,24 @@ def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0):
     except Exception:  # noqa: BLE001 - the label is a nicety, never a reason to fail
         pass
 
-    view.CameraPosition = [0.0, 0.0, 10.0]
-    view.CameraFocalPoint = [0.0, 0.0, 0.0]
     view.CameraViewUp = [0.0, 1.0, 0.0]
     view.CameraParallelProjection = 1
-    pvs.ResetCamera(view)
     window = girder_window(run_dir) if view_name == "girder" else None
     if view_name == "girder" and window is None:
         print(f"{run_dir}: no girder in run.json; showing the whole flume", file=sys.stderr)
+    view.ViewSize = size
+    pvs.Render(view)  # paraview.simple resets the camera at a view's first render: have it before placing ours
     if window:
         cx, cy, half_height, _ = window
-        view.CameraPosition = [cx, cy, 10.0]
-        view.CameraFocalPoint = [cx, cy, 0.0]
-        view.CameraParallelScale = half_height
+    else:
+        # the whole flume, fitted to the view's shape (ResetCamera fits a square, leaving a thin strip)
+        walls.UpdatePipeline(shown if shown is not None else 0.0)
+        x0, x1, y0, y1 = walls.GetDataInformation().GetBounds()[:4]
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        half_height = 0.55 * max(y1 - y0, (x1 - x0) * size[1] / size[0])
+    view.CameraPosition = [cx, cy, 10.0]
+    view.CameraFocalPoint = [cx, cy, 0.0]
+    view.CameraParallelScale = half_height
     water.UpdatePipeline(shown if shown is not None else 0.0)
     count = water.GetDataInformation().GetNumberOfPoints()
     print(f"{run_dir}: t = {shown} s, {count} water particles shown")
@@ -172,7 +174,7 @@ def main(argv=None):
     parser.add_argument("--size", type=int, nargs=2, default=None, metavar=("W", "H"),
                         help="screenshot size [px] (default 1800 x 400 flume, 1200 x 800 girder)")
     parser.add_argument("--vmax", type=float, help="top of the speed colour scale [m/s]")
-    parser.add_argument("--point-size", type=float, default=3.0, help="point size [px]")
+    parser.add_argument("--point-size", type=float, help="point size [px] (default 3 flume, 10 girder)")
     parser.add_argument("--state", help="also save a ParaView state file (open with paraview --state=FILE)")
     parser.add_argument("--count", action="store_true",
                         help="only print the water particles of every output (no view: works without a display)")
@@ -182,13 +184,13 @@ def main(argv=None):
         for t, n in count_water(run_dir):
             print(f"t = {t:.9g} s: {n} water particles")
         return
-    view, shown = open_run(run_dir, args.time, args.view, args.vmax, args.point_size)
+    size = args.size or ([1800, 400] if args.view == "flume" else [1200, 800])
+    point_size = args.point_size or (3.0 if args.view == "flume" else 10.0)
+    view, shown = open_run(run_dir, args.time, args.view, args.vmax, point_size, size)
     if args.state:
         pvs.SaveState(args.state)
         print(args.state)
     if args.screenshot:
-        size = args.size or ([1800, 400] if args.view == "flume" else [1200, 800])
-        view.ViewSize = size
         pvs.Render(view)
         pvs.SaveScreenshot(args.screenshot, view, ImageResolution=size, TransparentBackground=0)
         print(f"{args.screenshot} (t = {shown} s)")

@@ -264,11 +264,22 @@ def test_paraview_reads_the_pvd_series_and_selects_the_water(run_dir):
     assert [t for t, _ in counts] == pytest.approx([t for t, _ in expected], abs=1e-9)  # .pvd times are rounded
 
 
-@pytest.mark.skipif(PVBATCH is None or not os.environ.get("DISPLAY"),
-                    reason="needs ParaView (pvbatch) and an X display (Debian's build renders through X)")
-def test_paraview_screenshot(run_dir, tmp_path):
+XVFB_RUN = shutil.which("xvfb-run", path="/usr/bin:/bin")
+
+
+@pytest.mark.skipif(PVBATCH is None or not (os.environ.get("DISPLAY") or XVFB_RUN),
+                    reason="needs ParaView (pvbatch) and an X display or xvfb-run (Debian's build renders through "
+                           "X; .ci/run installs paraview and xvfb)")
+@pytest.mark.parametrize("view", ["flume", "girder"])
+def test_paraview_screenshot(run_dir, tmp_path, view):
     out = tmp_path / "paraview.png"
-    subprocess.run([PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir), "--time", "1.2",
-                    "--screenshot", str(out)], check=True, env={**os.environ, "PATH": "/usr/bin:/bin"},
-                   capture_output=True, timeout=120)
+    display = [] if os.environ.get("DISPLAY") else [XVFB_RUN, "-a"]
+    done = subprocess.run([*display, PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir),
+                           "--time", "0.5", "--view", view, "--screenshot", str(out)],
+                          env={**os.environ, "PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
     assert_picture(out)
+    # the camera is placed on the flow: most of the picture's rows carry something besides background
+    pixels = frames_of(out)[0]
+    drawn_rows = np.count_nonzero((pixels < 250).any(axis=2).any(axis=1))
+    assert drawn_rows > 0.3 * pixels.shape[0]
