@@ -103,6 +103,9 @@ SCHEMA = {
             non_negative=True),
         Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 increasing values) instead of balanced ones",
             increasing=True),
+        Key("strain_halo", str, "exchange", "", "how pass 2 gets the halo's strain-rate tensors: 'exchange' (a "
+            "second halo exchange after pass 1) or 'wide' (a halo of 4h computed through pass 1 by each rank)",
+            choices=("exchange", "wide")),
         Key("check_interval", int, 0, "steps", "debug: check the global particle count and id checksum every "
             "this many steps; 0: never", non_negative=True),
     ),

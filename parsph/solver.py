@@ -48,7 +48,10 @@ class Simulation:
         self.plugins = list(plugins)
         geo = geometry.build(case)
         self.box = geo.box
-        self.domain = Domain(comm, self.box[0], self.box[1], 2.0 * case.smoothing_length, 0.25 * case.sph.spacing,
+        # a wide halo holds every neighbour of the halo rows that owned rows read, so their strain is computed here
+        self.wide_halo = case.parallel.strain_halo == "wide"
+        halo_depth = (4.0 if self.wide_halo else 2.0) * case.smoothing_length
+        self.domain = Domain(comm, self.box[0], self.box[1], halo_depth, 0.25 * case.sph.spacing,
                              case.parallel.cuts)
         self.must_migrate = True
         self.walls = Walls(geo.segments, case.sph.spacing)
@@ -195,10 +198,12 @@ class Simulation:
         with self.phase("neighbour search"):
             g.build(P.x, P.y, n)
         with self.phase("pass 1"):
-            pass_one(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, g.cell_of, g.cell_start, g.order,
-                     g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y, P.n_neigh)
-        with self.phase("strain exchange"):
-            self.domain.update_halo(P)
+            pass_one(P.n_owned + P.n_halo if self.wide_halo else P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m,
+                     P.kind, self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy,
+                     P.xsph_x, P.xsph_y, P.n_neigh)
+        if not self.wide_halo:
+            with self.phase("strain exchange"):
+                self.domain.update_halo(P)
         with self.phase("ghosts"):
             mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
         reaction = self.buffer("reaction", n, shape=(len(self.walls.bodies), 3))

@@ -26,7 +26,7 @@ PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exch
           "integration", "pressure", "reductions")
 
 
-def dam_break_case(n_water, h_over_dx):
+def dam_break_case(n_water, h_over_dx, strain_halo="exchange"):
     """Water block 2:1 (length:height) of about n_water particles in a tank four times its length."""
     from parsph.config import validate
     height = 0.25
@@ -38,7 +38,7 @@ def dam_break_case(n_water, h_over_dx):
                      "water_height": height},
         "sph": {"spacing": spacing, "h_over_dx": h_over_dx},
         "time": {"end_time": 10.0},
-        "parallel": {"rebalance_interval": 50},
+        "parallel": {"rebalance_interval": 50, "strain_halo": strain_halo},
         "output": {"progress": False},
     }, "<benchmark>")
 
@@ -58,7 +58,7 @@ def measure(args):
     comm = MPI.COMM_WORLD
     threads = configure_threads(comm, args.threads)
     rss_before = rss_bytes()
-    case = dam_break_case(args.water, args.h_over_dx)
+    case = dam_break_case(args.water, args.h_over_dx, args.strain_halo)
     started = time.perf_counter()
     sim = Simulation(case, comm)
     first = time.perf_counter() - started
@@ -154,6 +154,8 @@ def main():
     parser.add_argument("--h-over-dx", type=float, default=1.0)
     parser.add_argument("--threads", type=int, default=0, help="Numba threads per rank (default: cores / ranks)")
     parser.add_argument("--ranks", type=int, nargs="+", help="scaling mode: run each rank count under mpiexec")
+    parser.add_argument("--strain-halo", default="exchange", choices=["exchange", "wide"],
+                        help="[parallel] strain_halo: a second exchange after pass 1, or a 4h halo")
     parser.add_argument("--io", action="store_true", help="also time writing a particle file in each HDF5 mode")
     parser.add_argument("--json", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -164,7 +166,8 @@ def main():
                 out = Path(tmp) / "result.json"
                 command = [shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec"), "-n", str(ranks), sys.executable, __file__, "--json", str(out),
                            "--water", str(args.water), "--steps", str(args.steps), "--repeats", str(args.repeats),
-                           "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads)] + ["--io"] * args.io
+                           "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads),
+                           "--strain-halo", args.strain_halo] + ["--io"] * args.io
                 subprocess.run(command, check=True)
                 results.append(json.loads(out.read_text()))
             report(results[-1])

@@ -52,6 +52,13 @@ def test_coarse_girder_case_gives_the_same_particles_and_girder_forces_on_two_ra
     assert np.max(np.abs(one["vx"])) > 0.1  # the gate has opened and the water runs
 
 
+def test_a_wide_halo_instead_of_the_strain_exchange_gives_the_same_particles(tmp_path, one_and_two):
+    one, _ = one_and_two
+    wide = run_steps(tmp_path, 2, merged(DAM_BREAK, parallel={"strain_halo": "wide"}))
+    for name in ("x", "y", "vx", "vy", "rho"):
+        assert np.max(np.abs(one[name] - wide[name])) <= 1e-9 * np.max(np.abs(one[name])), name
+
+
 def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
     one, two = one_and_two
     n = len(one["gid"])
