@@ -365,6 +365,10 @@ class Simulation:
                 self.wall_seconds += wallclock.perf_counter() - started
                 for plugin in self.plugins:
                     plugin.after_step(self)
+                    if plugin.next_time <= self.time:
+                        # else the next step would be shortened to land on a time already passed, forever
+                        raise RuntimeError(f"output plugin {type(plugin).__name__} left its next output time at "
+                                           f"{plugin.next_time:.9g} s, not after t = {self.time:.9g} s")
                 if self.stop_requested:
                     status = "interrupted"
                     break

@@ -122,3 +122,16 @@ def test_progress_in_a_batch_job_logs_time_step_water_rate_and_eta(comm, caplog)
     assert len(lines) == sim.step_count
     assert f"step {sim.step_count} " in lines[-1] and f"water {sim.n_water_initial} " in lines[-1]
     assert "(100 %)" in lines[-1] and "steps/s" in lines[-1]
+
+
+def test_a_plugin_that_does_not_schedule_its_next_output_stops_the_run_by_name(comm):
+    from parsph.outputs import Plugin
+
+    class Stuck(Plugin):
+        def after_step(self, sim):
+            pass  # next_time stays at the start time
+
+    sim = Simulation(tank_case(time={"end_time": 0.01}), comm, [Stuck()])
+    with pytest.raises(RuntimeError, match="output plugin Stuck left its next output time at 0 s"):
+        sim.run()
+    assert sim.step_count == 1
