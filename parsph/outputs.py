@@ -228,7 +228,8 @@ class ParticleOutput(Plugin):
         self._make_folder(sim)
         super().resume(sim, state)
         self.index = state["index"]
-        self.entries = [tuple(e) for e in state["entries"]]
+        # continued in another folder (restart --out), the series lists only the steps written there
+        self.entries = [tuple(e) for e in state["entries"] if (self.out_dir / e[1]).exists()]
 
     def write(self, sim):
         path = self.out_dir / "particles" / f"particles_{self.index:06d}.h5"
@@ -243,12 +244,9 @@ class ParticleOutput(Plugin):
         if sim.domain.rank == 0:
             self.entries.append((sim.time, str(path.relative_to(self.out_dir))))
             if self.vtk:
-                from .vtk import PARTICLE_SERIES, WALL_SERIES, export_step, write_series
+                from .vtk import export_step, write_run_series
                 export_step(path, self.out_dir)
-                stems = [(t, Path(p).stem.replace("particles_", "")) for t, p in self.entries]
-                write_series(self.out_dir / PARTICLE_SERIES,
-                             [(t, self.out_dir / "vtk" / f"particles_{s}.vtu") for t, s in stems])
-                write_series(self.out_dir / WALL_SERIES, [(t, self.out_dir / "vtk" / f"walls_{s}.vtu") for t, s in stems])
+                write_run_series(self.out_dir, self.entries)
 
 
 class Checkpoint(Plugin):
@@ -268,6 +266,8 @@ class Checkpoint(Plugin):
 
     def start(self, sim):
         self.last_wall = sim.wall_clock
+        # a restarted run counts the checkpoints already there among the newest `keep`
+        self.written = sorted(self.folder.glob("checkpoint_*.h5"))
 
     def resume(self, sim, state):
         self.start(sim)

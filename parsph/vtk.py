@@ -40,18 +40,27 @@ def _write_atomically(mesh, path):
     os.replace(tmp, path)
 
 
+def vtu_paths(run_dir, h5_path):
+    """vtk/particles_N.vtu and vtk/walls_N.vtu of the particle file particles/particles_N.h5."""
+    number = Path(h5_path).stem.replace("particles_", "")
+    return Path(run_dir) / "vtk" / f"particles_{number}.vtu", Path(run_dir) / "vtk" / f"walls_{number}.vtu"
+
+
 def export_step(h5_path, run_dir):
-    """Write vtk/particles_N.vtu and vtk/walls_N.vtu for one particle file; returns (time, the two paths)."""
-    h5_path, run_dir = Path(h5_path), Path(run_dir)
-    vtk_dir = run_dir / "vtk"
-    vtk_dir.mkdir(exist_ok=True)
-    stem = h5_path.stem.replace("particles_", "")
-    particles_vtu = vtk_dir / f"particles_{stem}.vtu"
-    walls_vtu = vtk_dir / f"walls_{stem}.vtu"
+    """Write the two .vtu files of one particle file; returns its simulated time."""
+    particles_vtu, walls_vtu = vtu_paths(run_dir, h5_path)
+    particles_vtu.parent.mkdir(exist_ok=True)
     _write_atomically(particle_mesh(read_fields(h5_path, ["x", "y", "vx", "vy", "p", "rho", "kind", "gid"])),
                       particles_vtu)
     _write_atomically(wall_mesh(read_group(h5_path, "walls")), walls_vtu)
-    return read_attrs(h5_path)["time"], particles_vtu, walls_vtu
+    return read_attrs(h5_path)["time"]
+
+
+def write_run_series(run_dir, steps):
+    """particles.pvd and walls.pvd of a run from its exported steps, (time, particle file) pairs."""
+    paths = [(t, *vtu_paths(run_dir, h5_path)) for t, h5_path in steps]
+    write_series(Path(run_dir) / PARTICLE_SERIES, [(t, particles) for t, particles, _ in paths])
+    write_series(Path(run_dir) / WALL_SERIES, [(t, walls) for t, _, walls in paths])
 
 
 def write_series(path, entries):
@@ -75,8 +84,6 @@ def export_run(run_dir):
     if not files:
         raise FileNotFoundError(f"{run_dir}: no particle files in {run_dir / 'particles'} (is [output] "
                                 f"particles_interval 0?)")
-    exported = [export_step(f, run_dir) for f in files]
-    write_series(run_dir / PARTICLE_SERIES, [(t, p) for t, p, _ in exported])
-    write_series(run_dir / WALL_SERIES, [(t, w) for t, _, w in exported])
-    return len(exported)
+    write_run_series(run_dir, [(export_step(f, run_dir), f) for f in files])
+    return len(files)
 

@@ -192,11 +192,13 @@ def test_a_restart_on_one_rank_continues_the_two_rank_run(interrupted, tmp_path)
     whole, stopped, _ = interrupted
     first = sorted((stopped / "checkpoints").glob("*.h5"))[0]
     assert read_attrs(first)["time"] < 0.05
-    parsph(1, "restart", first, "--out", tmp_path, "--set", "time.end_time=0.05", "--quiet")
+    parsph(1, "restart", first, "--out", tmp_path, "--set", "time.end_time=0.05", "--set", "output.vtk=true", "--quiet")
     final = "particles_000001.h5"
     assert read_attrs(tmp_path / "particles" / final)["ranks"] == 1
     assert read_attrs(tmp_path / "particles" / final)["time"] == pytest.approx(0.05, abs=1e-12)
     assert_same_state(read_fields(whole / "particles" / final), read_fields(tmp_path / "particles" / final), 1e-9)
+    listed = [d.attrib["file"] for d in ElementTree.parse(tmp_path / "particles.pvd").getroot().iter("DataSet")]
+    assert listed == ["vtk/particles_000001.vtu"]  # the steps written in the new folder only
 
 
 def test_a_job_killed_mid_run_leaves_its_earlier_outputs_whole(tmp_path):
