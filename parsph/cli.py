@@ -215,7 +215,8 @@ def main(argv=None):
                        help="override a case-file value (repeatable), e.g. time.end_time=5")
         p.add_argument("--threads", type=int, default=0,
                        help="Numba threads per rank (default: NUMBA_NUM_THREADS, else cores / ranks)")
-        p.add_argument("--quiet", action="store_true", help="no progress (a bar on a terminal, else a log line a minute)")
+        p.add_argument("--quiet", action="store_true",
+                       help="no progress (a bar on a terminal, else a log line a minute)")
     p_run.set_defaults(func=run)
     p_restart.set_defaults(func=restart)
     p_export = sub.add_parser("export", help="write the VTK files and .pvd series of a run from its HDF5 files")

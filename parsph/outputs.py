@@ -1,4 +1,4 @@
-"""Output plugins called by the main loop: CSV and HDF5 series, particle files with VTK, checkpoints, run.json, progress."""
+"""Output plugins of the main loop: CSV and HDF5 series, particle files and VTK, checkpoints, run.json, progress."""
 import csv
 import json
 import logging

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exchange", "migration", "rebalance", "sort by cell",
-          "integration", "pressure", "reductions")
+PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exchange", "migration", "rebalance",
+          "sort by cell", "integration", "pressure", "reductions")
 
 
 def dam_break_case(n_water, h_over_dx, strain_halo="exchange"):
@@ -143,7 +143,8 @@ def report(result):
     for name, figures in (result["io"] or {}).items():
         what = "VTK from the file, rank 0" if name == "vtk" else f"particle file, hdf5_mode {name}"
         print(f"  {what}: {statistics.median(figures['seconds']):.3f} s (median; runs "
-              f"{', '.join(f'{t:.3f}' for t in figures['seconds'])}), {figures['bytes_per_particle']:.0f} B per particle")
+              f"{', '.join(f'{t:.3f}' for t in figures['seconds'])}), "
+              f"{figures['bytes_per_particle']:.0f} B per particle")
 
 
 def main():
@@ -164,7 +165,8 @@ def main():
         for ranks in args.ranks:
             with tempfile.TemporaryDirectory() as tmp:
                 out = Path(tmp) / "result.json"
-                command = [shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec"), "-n", str(ranks), sys.executable, __file__, "--json", str(out),
+                mpiexec = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
+                command = [mpiexec, "-n", str(ranks), sys.executable, __file__, "--json", str(out),
                            "--water", str(args.water), "--steps", str(args.steps), "--repeats", str(args.repeats),
                            "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads),
                            "--strain-halo", args.strain_halo] + ["--io"] * args.io

@@ -104,7 +104,8 @@ def test_the_particle_series_opens_in_vtk_with_every_step_and_array(two_rank_run
         for name in ("velocity", "speed", "pressure", "density", "kind", "gid"):
             assert name in mesh.point_data, name
         order = np.argsort(mesh.point_data["gid"])
-        assert np.allclose(mesh.point_data["speed"][order], np.hypot(fields["vx"], fields["vy"])[np.argsort(fields["gid"])])
+        speed = np.hypot(fields["vx"], fields["vy"])[np.argsort(fields["gid"])]
+        assert np.allclose(mesh.point_data["speed"][order], speed)
     walls = pyvista.get_reader(str(two_rank_run / "walls.pvd"))
     walls.set_active_time_value(walls.time_values[-1])
     outline = walls.read()[0]
