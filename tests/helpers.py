@@ -85,3 +85,10 @@ def mpirun(ranks, script, *args, timeout=600):
 def parsph_command(ranks, *args):
     """The command line of `parsph ARGS...` under mpiexec -n RANKS."""
     return [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "parsph.cli", *map(str, args)]
+
+
+def run_parsph(ranks, *args, timeout=600):
+    """Run `parsph ARGS...` under mpiexec -n RANKS; it must succeed (its stderr is the failure message)."""
+    done = subprocess.run(parsph_command(ranks, *args), capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stderr
+    return done

@@ -1,14 +1,13 @@
 """Virtual instruments against still water, a uniformly moving block and a second rank; the C_D rule."""
 import json
 import math
-import subprocess
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from helpers import TANK, merged, parsph_command, toml_text
+from helpers import TANK, merged, run_parsph, toml_text
 from parsph.config import validate
 from parsph.gauges import Gauges, water_depth
 from parsph.solver import Simulation
@@ -151,9 +150,7 @@ def test_gauges_csv_is_the_same_on_one_and_two_ranks(tmp_path):
     tables = {}
     for ranks in (1, 2):
         out = tmp_path / f"out{ranks}"
-        done = subprocess.run(parsph_command(ranks, "run", case, "--out", out, "--quiet"), capture_output=True,
-                              text=True, timeout=300)
-        assert done.returncode == 0, done.stderr
+        run_parsph(ranks, "run", case, "--out", out, "--quiet", timeout=300)
         lines = (out / "gauges.csv").read_text().splitlines()
         header = lines[0].split(",")
         tables[ranks] = np.array([[float(c) if c else np.inf for c in line.split(",")] for line in lines[1:]])

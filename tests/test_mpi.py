@@ -1,13 +1,12 @@
 """Two-rank runs under mpiexec against one-rank runs: same particles, forces, conservation, no hangs."""
 import json
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from helpers import TANK, merged, mpirun, parsph_command, toml_text
+from helpers import TANK, merged, mpirun, run_parsph, toml_text
 
 pytestmark = pytest.mark.mpi
 
@@ -98,9 +97,7 @@ def test_cli_on_two_ranks_writes_the_one_rank_diagnostics(tmp_path):
     rows = {}
     for ranks in (1, 2):
         out = tmp_path / f"out{ranks}"
-        done = subprocess.run(parsph_command(ranks, "run", case, "--out", out, "--quiet"), capture_output=True,
-                              text=True, timeout=600)
-        assert done.returncode == 0, done.stderr
+        run_parsph(ranks, "run", case, "--out", out, "--quiet")
         rows[ranks] = np.genfromtxt(out / "diagnostics.csv", delimiter=",", names=True)
         assert json.loads((out / "run.json").read_text())["ranks"] == ranks
     assert len(rows[1]) == len(rows[2]) == 11

@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 import pytest
 
-from helpers import TANK, merged, mpirun, parsph_command, toml_text
+from helpers import TANK, merged, mpirun, parsph_command, run_parsph, toml_text
 from parsph import __version__
 from parsph.hdf5io import read_attrs, read_fields
 
@@ -22,12 +22,6 @@ DAM_BREAK = merged(TANK, case={"name": "output"}, geometry={"length": 0.4, "wate
                    sph={"spacing": 0.004}, time={"end_time": 0.1},
                    output={"particles_interval": 0.02, "diagnostics_interval": 0.002})
 STATE = ("x", "y", "vx", "vy", "rho", "p")
-
-
-def parsph(ranks, *args, timeout=600):
-    done = subprocess.run(parsph_command(ranks, *args), capture_output=True, text=True, timeout=timeout)
-    assert done.returncode == 0, done.stderr
-    return done
 
 
 def write_case(folder, raw):
@@ -51,7 +45,7 @@ def assert_same_state(a, b, rel):
 @pytest.fixture(scope="module")
 def two_rank_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("run")
-    parsph(2, "run", write_case(folder, DAM_BREAK), "--out", folder / "out", "--quiet")
+    run_parsph(2, "run", write_case(folder, DAM_BREAK), "--out", folder / "out", "--quiet")
     return folder / "out"
 
 
@@ -157,7 +151,7 @@ def interrupted(tmp_path_factory):
     folder = tmp_path_factory.mktemp("restart")
     case = write_case(folder, merged(DAM_BREAK, time={"end_time": 0.3}, output={
         "particles_interval": 0.05, "checkpoint_interval": 100, "checkpoint_keep": 1000, "vtk": False}))
-    parsph(2, "run", case, "--out", folder / "whole", "--quiet")
+    run_parsph(2, "run", case, "--out", folder / "whole", "--quiet")
     stopped = folder / "stopped"
     process = start_run(["run", case, "--out", stopped, "--quiet"])
     wait_for(lambda: list((stopped / "checkpoints").glob("checkpoint_*.h5")), process)
@@ -179,7 +173,7 @@ def test_sigterm_writes_a_checkpoint_and_stops_cleanly(interrupted):
 def test_a_restart_on_the_same_ranks_continues_the_run_to_round_off(interrupted):
     whole, stopped, _ = interrupted
     newest = sorted((stopped / "checkpoints").glob("*.h5"))[-1]
-    parsph(2, "restart", newest, "--quiet")
+    run_parsph(2, "restart", newest, "--quiet")
     assert json.loads((stopped / "run.json").read_text())["status"] == "completed"
     final = sorted((whole / "particles").glob("*.h5"))[-1].name
     assert_same_state(read_fields(whole / "particles" / final), read_fields(stopped / "particles" / final), 1e-12)
@@ -193,7 +187,8 @@ def test_a_restart_on_one_rank_continues_the_two_rank_run(interrupted, tmp_path)
     whole, stopped, _ = interrupted
     first = sorted((stopped / "checkpoints").glob("*.h5"))[0]
     assert read_attrs(first)["time"] < 0.05
-    parsph(1, "restart", first, "--out", tmp_path, "--set", "time.end_time=0.05", "--set", "output.vtk=true", "--quiet")
+    run_parsph(1, "restart", first, "--out", tmp_path, "--set", "time.end_time=0.05", "--set", "output.vtk=true",
+               "--quiet")
     final = "particles_000001.h5"
     assert read_attrs(tmp_path / "particles" / final)["ranks"] == 1
     assert read_attrs(tmp_path / "particles" / final)["time"] == pytest.approx(0.05, abs=1e-12)

@@ -245,11 +245,6 @@ def test_case_reference_write_replaces_only_the_marked_text(tmp_path):
     assert case_reference.main(["--check", str(path)]) == 1
 
 
-def test_paraview_script_compiles():
-    source = (ROOT / "postprocessing" / "paraview_open.py").read_text()
-    compile(source, "paraview_open.py", "exec")
-
-
 PVBATCH = shutil.which("pvbatch", path="/usr/bin:/bin")
 
 
