@@ -4,12 +4,15 @@ A file holds one dataset per particle field, rank r's rows at [sum of the counts
 and attributes (case, version, ranks, step, time). It is written under NAME.tmp and renamed when complete,
 so a job killed mid-write leaves no half-written file under the final name.
 """
+import json
 import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 from mpi4py import MPI
+
+from . import __version__
 
 def choose_mode(requested="auto"):
     """'mpio' when h5py is an MPI build (or refuse it if asked for and impossible), else 'gather'."""
@@ -20,6 +23,12 @@ def choose_mode(requested="auto"):
     if requested == "gather":
         return "gather"
     return "mpio" if parallel else "gather"
+
+
+def file_attributes(sim, **extra):
+    """What every HDF5 file of a run carries: the resolved case, code version, rank count, step and time."""
+    return {"parsph_version": __version__, "case": json.dumps(sim.case.as_dict()), "case_file": sim.case.source,
+            "ranks": sim.domain.size, "step": sim.step_count, "time": sim.time, **extra}
 
 
 def rank_counts(comm, n_local):

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .hdf5io import temporary_name, write_particles
+from .hdf5io import file_attributes, temporary_name, write_particles
 
 log = logging.getLogger("parsph")
 
@@ -184,8 +184,7 @@ class SeriesHDF5(Plugin):
         import h5py
         tmp = temporary_name(self.path)
         with h5py.File(tmp, "w") as f:
-            f.attrs["parsph_version"] = __version__
-            f.attrs["case"] = json.dumps(sim.case.as_dict())
+            f.attrs.update(file_attributes(sim))
             for series in self.series:
                 group = f.create_group(series.name)
                 table = np.array(series.rows, float).reshape(-1, len(series.columns))
@@ -293,12 +292,6 @@ class Checkpoint(Plugin):
                 old.unlink(missing_ok=True)
         del self.written[: -self.keep]
         log.info("checkpoint %s at t = %.6g s, step %d", path, sim.time, sim.step_count)
-
-
-def file_attributes(sim, **extra):
-    """What every HDF5 file of a run carries: the resolved case, code version, rank count, step and time."""
-    return {"parsph_version": __version__, "case": json.dumps(sim.case.as_dict()), "case_file": sim.case.source,
-            "ranks": sim.domain.size, "step": sim.step_count, "time": sim.time, **extra}
 
 
 class RunRecord(Plugin):

@@ -14,7 +14,6 @@ from .formulas import sound_speed, tait_coefficient, tait_density, tait_pressure
 from .integrator import drift, kick
 from .interactions import kernel_sums, particle_factors, pass_one, pass_two
 from .neighbours import CellGrid
-from .outputs import file_attributes
 from .particles import FIELDS, FLUID, GHOST, WALL, ParticleSet
 from .walls import Walls, count_ghosts, fill_ghosts, mirror_strain
 
@@ -123,7 +122,7 @@ class Simulation:
         """
         P = self.particles
         removed, removed_gids, lost = self.domain.sum([self.n_removed, self.removed_gid_sum, self.n_lost])
-        attrs = file_attributes(
+        attrs = hdf5io.file_attributes(
             self, cuts=self.domain.cuts, must_migrate=self.must_migrate, n_lost=lost, n_removed=removed,
             removed_gid_sum=removed_gids, n_water_initial=self.n_water_initial,
             n_particles_initial=self.n_particles_initial, gid_checksum_initial=self.gid_checksum_initial,
