@@ -47,9 +47,13 @@ def tait_pressure(rho, rho0, b, gamma):
 
 
 @inline
-def sound_speed(rho, rho0, b, gamma):
-    """Local sound speed c = sqrt(dp/drho) of the Tait equation."""
-    return math.sqrt(b * gamma / rho0 * (rho / rho0) ** (gamma - 1.0))
+def sound_speed(p, rho, b, gamma):
+    """Local sound speed c = sqrt(dp/drho) of the Tait equation at pressure p and density rho.
+
+    dp/drho = (b gamma / rho0) (rho / rho0)^(gamma - 1) = gamma (p + b) / rho: the same value without a power,
+    which cost pass 2 a tenth of its time when taken per particle.
+    """
+    return math.sqrt(gamma * (p + b) / rho)
 
 
 @inline

@@ -6,12 +6,12 @@ import numpy as np
 
 from .formulas import (artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
                        wall_repulsion)
-from .neighbours import row_range
+from .neighbours import row_range, stencil_rows
 from .particles import FLUID, WALL
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, order, ncx, ncy,
+def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, order, ncx, ncy, span,
              drho, sxx, sxy, syy, xsph_x, xsph_y, n_neigh):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among [0, n_targets).
 
@@ -32,9 +32,9 @@ def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, orde
         sy = 0.0
         count = 0
         c = cell_of[i]
-        cy = c // ncx
-        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
-            start, end = row_range(c, row, ncx, cell_start)
+        first_row, end_row = stencil_rows(c, ncx, ncy, span)
+        for row in range(first_row, end_row):
+            start, end = row_range(c, row, ncx, span, cell_start)
             for k in range(start, end):
                 j = order[k]
                 if j == i or kind[j] == WALL:
@@ -71,17 +71,16 @@ def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, orde
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def particle_factors(n, rho, rho0, b_eos, gamma, c_sound, inv_rho2):
-    """Per particle, once, what pass 2 would otherwise recompute for every pair: the sound speed (a power
-    of the density) and 1 / rho^2."""
+def particle_factors(n, p, rho, b_eos, gamma, c_sound, inv_rho2):
+    """Per particle, once, what pass 2 would otherwise recompute for every pair: the sound speed and 1 / rho^2."""
     for i in numba.prange(n):
-        c_sound[i] = sound_speed(rho[i], rho0, b_eos, gamma)
+        c_sound[i] = sound_speed(p[i], rho[i], b_eos, gamma)
         inv_rho2[i] = 1.0 / (rho[i] * rho[i])
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, cell_of, cell_start,
-             order, ncx, ncy, c_sound, inv_rho2, alpha, beta, mu, r0, strength, n1, n2, gx, gy,
+             order, ncx, ncy, span, c_sound, inv_rho2, alpha, beta, mu, r0, strength, n1, n2, gx, gy,
              body_center, ax, ay, reaction):
     """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles.
 
@@ -108,9 +107,9 @@ def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, c
         accx = 0.0
         accy = 0.0
         c = cell_of[i]
-        cy = c // ncx
-        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
-            start, end = row_range(c, row, ncx, cell_start)
+        first_row, end_row = stencil_rows(c, ncx, ncy, span)
+        for row in range(first_row, end_row):
+            start, end = row_range(c, row, ncx, span, cell_start)
             for k in range(start, end):
                 j = order[k]
                 if j == i:
@@ -164,7 +163,8 @@ def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, c
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def kernel_sums(px, py, x, y, m, rho, kind, values, n_sources, h, cell_of_point, cell_start, order, ncx, ncy):
+def kernel_sums(px, py, x, y, m, rho, kind, values, n_sources, h, cell_of_point, cell_start, order, ncx, ncy,
+                span):
     """Kernel-weighted sums of `values` (rows = particles) at points, over the water among the first
     n_sources rows: sum_j V_j W(x - x_j) values_j and sum_j V_j W(x - x_j), for Shepard interpolation
     once summed over ranks."""
@@ -176,9 +176,9 @@ def kernel_sums(px, py, x, y, m, rho, kind, values, n_sources, h, cell_of_point,
     weight = np.zeros(n_points)
     for q in numba.prange(n_points):
         c = cell_of_point[q]
-        cy = c // ncx
-        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
-            start, end = row_range(c, row, ncx, cell_start)
+        first_row, end_row = stencil_rows(c, ncx, ncy, span)
+        for row in range(first_row, end_row):
+            start, end = row_range(c, row, ncx, span, cell_start)
             for k in range(start, end):
                 j = order[k]
                 if j >= n_sources or kind[j] != FLUID:

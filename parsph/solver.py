@@ -35,7 +35,7 @@ def max_sound_speed(n, kind, rho, rho0, b, gamma):
     for i in range(n):
         if kind[i] == FLUID and rho[i] > rho_max:
             rho_max = rho[i]
-    return sound_speed(rho_max, rho0, b, gamma)
+    return sound_speed(tait_pressure(rho_max, rho0, b, gamma), rho_max, b, gamma)
 
 
 class Simulation:
@@ -198,7 +198,7 @@ class Simulation:
             g.build(P.x, P.y, n)
         with self.phase("pass 1"):
             pass_one(P.n_owned + P.n_halo if self.wide_halo else P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m,
-                     P.kind, self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, P.drho, P.sxx, P.sxy, P.syy,
+                     P.kind, self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy,
                      P.xsph_x, P.xsph_y, P.n_neigh)
         if not self.wide_halo:
             with self.phase("strain exchange"):
@@ -209,9 +209,9 @@ class Simulation:
         c_sound = self.buffer("c_sound", n)
         inv_rho2 = self.buffer("inv_rho2", n)
         with self.phase("pass 2"):
-            particle_factors(n, P.rho, self.rho0, self.b_eos, self.gamma, c_sound, inv_rho2)
+            particle_factors(n, P.p, P.rho, self.b_eos, self.gamma, c_sound, inv_rho2)
             pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, P.sxx, P.sxy, P.syy,
-                     self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, c_sound, inv_rho2,
+                     self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, g.span, c_sound, inv_rho2,
                      s.alpha, s.beta, self.case.fluid.viscosity, s.spacing, self.case.repulsion_strength,
                      s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
                      self.walls.body_centres, P.ax, P.ay, reaction)
@@ -419,7 +419,7 @@ class Simulation:
         cells = g.cells_of(px, py)
         values = np.stack([getattr(P, name)[: P.n_total] for name in names], axis=1)
         sums, weight = kernel_sums(px, py, P.x, P.y, P.m, P.rho, P.kind, values, P.n_owned, self.h, cells,
-                                   g.cell_start, g.order, g.ncx, g.ncy)
+                                   g.cell_start, g.order, g.ncx, g.ncy, g.span)
         total = self.domain.sum(np.concatenate([sums.ravel(), weight]))
         sums = total[: sums.size].reshape(sums.shape)
         weight = total[sums.size :]

@@ -66,12 +66,14 @@ def test_tait_eos_zero_at_rho0_and_sound_speed_is_ten_times_sqrt_2gh():
     b = tait_coefficient(rho0, g, height, gamma)
     assert b == pytest.approx(200 * rho0 * g * height / gamma)
     assert tait_pressure(rho0, rho0, b, gamma) == 0.0
-    c0 = sound_speed(rho0, rho0, b, gamma)
+    c0 = sound_speed(0.0, rho0, b, gamma)
     assert c0 == pytest.approx(math.sqrt(200 * g * height)) and c0 == pytest.approx(24.26, abs=0.01)
     assert c0 == pytest.approx(10 * math.sqrt(2 * g * height))
     p = tait_pressure(1010.0, rho0, b, gamma)
     assert p == pytest.approx(b * (1.01 ** 7 - 1))
     assert tait_density(p, rho0, b, gamma) == pytest.approx(1010.0)
+    dp_drho = (tait_pressure(1010.0 + 1e-3, rho0, b, gamma) - tait_pressure(1010.0 - 1e-3, rho0, b, gamma)) / 2e-3
+    assert sound_speed(p, 1010.0, b, gamma) == pytest.approx(math.sqrt(dp_drho), rel=1e-9)
 
 
 def test_artificial_viscosity_repels_approaching_pairs_only():

@@ -26,12 +26,12 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     n_neigh = np.zeros(2, np.int32)
     grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
     grid.build(x, y, 2)
-    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy)
+    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span)
     pass_one(2, x, y, vx, vy, rho, m, kind, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
              out["xsph_x"], out["xsph_y"], n_neigh)
     reaction = np.zeros((2, 1, 3))
     c_sound, inv_rho2 = np.zeros(2), np.zeros(2)
-    particle_factors(2, rho, 1000.0, 1.0e5, 7.0, c_sound, inv_rho2)
+    particle_factors(2, p, rho, 1.0e5, 7.0, c_sound, inv_rho2)
     pass_two(2, x, y, vx, vy, rho, p, m, kind, body, out["sxx"], out["sxy"], out["syy"], h, *args,
              c_sound, inv_rho2, 0.01, 0.0, 0.0, h, 10.0, 12, 4, 0.0, 0.0, np.zeros((1, 2)),
              out["ax"], out["ay"], reaction)
