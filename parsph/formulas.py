@@ -59,9 +59,8 @@ def sound_speed(p, rho, b, gamma):
 @inline
 def artificial_viscosity(vdotx, r2, h, c_mean, rho_mean, alpha, beta):
     """Monaghan's Pi_ij, eq. (12): positive for approaching pairs (vdotx < 0), so it repels them; else 0."""
-    if vdotx >= 0.0:
-        return 0.0
-    phi = h * vdotx / (r2 + 0.01 * h * h)
+    # min() rather than a branch: whether a pair approaches is a coin toss the processor mispredicts
+    phi = h * min(vdotx, 0.0) / (r2 + 0.01 * h * h)
     return (-alpha * c_mean * phi + beta * phi * phi) / rho_mean
 
 

@@ -11,17 +11,24 @@ from .particles import FLUID, WALL
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, order, ncx, ncy, span,
-             drho, sxx, sxy, syy, xsph_x, xsph_y, n_neigh):
+def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, order, ncx, ncy, span,
+             drho, sxx, sxy, syy, xsph_x, xsph_y, n_neigh, listed, n_listed):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among [0, n_targets).
 
     G^ab = sum_j (m_j/rho_j) (v_j - v_i)^b dW_ij/dx_i^a gives the continuity equation (5),
     drho_i = -rho_i tr(G), and the strain rate (7), S = G + G^T - (2/3) tr(G) I. The XSPH sum (13)
     sum_j m_j / rho_ij (v_j - v_i) W_ij is returned without its factor eps.
+
+    The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
+    2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their
+    number, which may exceed the row's length: the caller then widens the table and repeats the pass.
     """
     norm = kernel_norm(h, 2)
     reach2 = 4.0 * h * h
+    r0_2 = r0 * r0
+    room = listed.shape[1]
     for i in numba.prange(n_targets):
+        n_listed[i] = 0
         if kind[i] != FLUID:
             continue
         gxx = 0.0
@@ -31,19 +38,29 @@ def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, orde
         sx = 0.0
         sy = 0.0
         count = 0
+        n_list = 0
         c = cell_of[i]
         first_row, end_row = stencil_rows(c, ncx, ncy, span)
         for row in range(first_row, end_row):
             start, end = row_range(c, row, ncx, span, cell_start)
             for k in range(start, end):
                 j = order[k]
-                if j == i or kind[j] == WALL:
+                if j == i:
                     continue
                 dx = x[i] - x[j]
                 dy = y[i] - y[j]
                 r2 = dx * dx + dy * dy
+                if kind[j] == WALL:
+                    if r2 <= r0_2:
+                        if n_list < room:
+                            listed[i, n_list] = j
+                        n_list += 1
+                    continue
                 if r2 >= reach2:
                     continue
+                if n_list < room:
+                    listed[i, n_list] = j
+                n_list += 1
                 r = math.sqrt(r2)
                 count += 1
                 dvx = vx[j] - vx[i]
@@ -68,31 +85,35 @@ def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, cell_of, cell_start, orde
         xsph_x[i] = sx
         xsph_y[i] = sy
         n_neigh[i] = count
+        n_listed[i] = n_list
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def particle_factors(n, p, rho, b_eos, gamma, c_sound, inv_rho2):
-    """Per particle, once, what pass 2 would otherwise recompute for every pair: the sound speed and 1 / rho^2."""
+def particle_factors(n, p, rho, sxx, sxy, syy, b_eos, gamma, mu, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy):
+    """Per particle, once, what pass 2 would otherwise recompute for every pair: the sound speed, p / rho^2
+    and the viscous stress over density squared, tau = mu S / rho^2."""
     for i in numba.prange(n):
+        inv_rho2 = 1.0 / (rho[i] * rho[i])
         c_sound[i] = sound_speed(p[i], rho[i], b_eos, gamma)
-        inv_rho2[i] = 1.0 / (rho[i] * rho[i])
+        p_over_rho2[i] = p[i] * inv_rho2
+        tau_xx[i] = mu * inv_rho2 * sxx[i]
+        tau_xy[i] = mu * inv_rho2 * sxy[i]
+        tau_yy[i] = mu * inv_rho2 * syy[i]
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, cell_of, cell_start,
-             order, ncx, ncy, span, c_sound, inv_rho2, alpha, beta, mu, r0, strength, n1, n2, gx, gy,
-             body_center, ax, ay, reaction):
-    """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles.
+def pass_two(n_targets, x, y, vx, vy, rho, m, kind, body, h, listed, n_listed, c_sound, p_over_rho2,
+             tau_xx, tau_xy, tau_yy, alpha, beta, r0, strength, n1, n2, gx, gy, body_center, ax, ay, reaction):
+    """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles,
+    over the neighbours pass 1 listed.
 
     Pressure, artificial viscosity and viscous stress act between water and water or ghost neighbours;
     virtual (WALL) neighbours act only through the repulsive force within r0. `reaction[i, b]` collects
     (Fx, Fy, Mz about body_center[b]) of the force particle i exerts on body b through its ghosts
     and virtual particles: the negative of their force on i, times m_i, applied on the wall line.
-    `c_sound` and `inv_rho2` come from particle_factors.
+    `c_sound`, `p_over_rho2` and `tau_*` come from particle_factors.
     """
     norm = kernel_norm(h, 2)
-    reach2 = 4.0 * h * h
-    r0_2 = r0 * r0
     n_bodies = reaction.shape[1]
     for i in numba.prange(n_targets):
         for b in range(n_bodies):
@@ -101,63 +122,53 @@ def pass_two(n_targets, x, y, vx, vy, rho, p, m, kind, body, sxx, sxy, syy, h, c
             reaction[i, b, 2] = 0.0
         if kind[i] != FLUID:
             continue
-        pi_term = p[i] * inv_rho2[i]
-        ci = c_sound[i]
-        vis_i = mu * inv_rho2[i]
+        xi = x[i]
+        yi = y[i]
         accx = 0.0
         accy = 0.0
-        c = cell_of[i]
-        first_row, end_row = stencil_rows(c, ncx, ncy, span)
-        for row in range(first_row, end_row):
-            start, end = row_range(c, row, ncx, span, cell_start)
-            for k in range(start, end):
-                j = order[k]
-                if j == i:
+        for k in range(n_listed[i]):
+            j = listed[i, k]
+            dx = xi - x[j]
+            dy = yi - y[j]
+            r2 = dx * dx + dy * dy
+            if kind[j] == WALL:
+                fr = wall_repulsion(math.sqrt(r2), r0, strength, n1, n2)
+                fx = fr * dx
+                fy = fr * dy
+                px = x[j]
+                py = y[j]
+            elif r2 > 0.0:
+                r = math.sqrt(r2)
+                f = kernel_dwdr(r, h, norm) / r
+                wx = f * dx
+                wy = f * dy
+                dvx = vx[i] - vx[j]
+                dvy = vy[i] - vy[j]
+                visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (c_sound[i] + c_sound[j]),
+                                            0.5 * (rho[i] + rho[j]), alpha, beta)
+                scalar = p_over_rho2[i] + p_over_rho2[j] + visc
+                txx = tau_xx[i] + tau_xx[j]
+                txy = tau_xy[i] + tau_xy[j]
+                tyy = tau_yy[i] + tau_yy[j]
+                fx = m[j] * (-scalar * wx + txx * wx + txy * wy)
+                fy = m[j] * (-scalar * wy + txy * wx + tyy * wy)
+                if kind[j] == FLUID:
+                    accx += fx
+                    accy += fy
                     continue
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
-                r2 = dx * dx + dy * dy
-                if kind[j] == WALL:
-                    if r2 > r0_2:
-                        continue
-                    fr = wall_repulsion(math.sqrt(r2), r0, strength, n1, n2)
-                    fx = fr * dx
-                    fy = fr * dy
-                    px = x[j]
-                    py = y[j]
-                elif r2 < reach2 and r2 > 0.0:
-                    r = math.sqrt(r2)
-                    f = kernel_dwdr(r, h, norm) / r
-                    wx = f * dx
-                    wy = f * dy
-                    dvx = vx[i] - vx[j]
-                    dvy = vy[i] - vy[j]
-                    visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (ci + c_sound[j]),
-                                                0.5 * (rho[i] + rho[j]), alpha, beta)
-                    scalar = pi_term + p[j] * inv_rho2[j] + visc
-                    vis_j = mu * inv_rho2[j]
-                    txx = vis_i * sxx[i] + vis_j * sxx[j]
-                    txy = vis_i * sxy[i] + vis_j * sxy[j]
-                    tyy = vis_i * syy[i] + vis_j * syy[j]
-                    fx = m[j] * (-scalar * wx + txx * wx + txy * wy)
-                    fy = m[j] * (-scalar * wy + txy * wx + tyy * wy)
-                    if kind[j] == FLUID:
-                        accx += fx
-                        accy += fy
-                        continue
-                    # a ghost: its force on i is reacted by the wall line, midway to the parent's image
-                    px = 0.5 * (x[i] + x[j])
-                    py = 0.5 * (y[i] + y[j])
-                else:
-                    continue
-                accx += fx
-                accy += fy
-                bj = body[j]
-                rfx = -m[i] * fx
-                rfy = -m[i] * fy
-                reaction[i, bj, 0] += rfx
-                reaction[i, bj, 1] += rfy
-                reaction[i, bj, 2] += (px - body_center[bj, 0]) * rfy - (py - body_center[bj, 1]) * rfx
+                # a ghost: its force on i is reacted by the wall line, midway to the parent's image
+                px = 0.5 * (xi + x[j])
+                py = 0.5 * (yi + y[j])
+            else:
+                continue
+            accx += fx
+            accy += fy
+            bj = body[j]
+            rfx = -m[i] * fx
+            rfy = -m[i] * fy
+            reaction[i, bj, 0] += rfx
+            reaction[i, bj, 1] += rfy
+            reaction[i, bj, 2] += (px - body_center[bj, 0]) * rfy - (py - body_center[bj, 1]) * rfx
         ax[i] = accx + gx
         ay[i] = accy + gy
 

@@ -60,6 +60,9 @@ class Simulation:
         self.gamma = case.fluid.gamma
         self.b_eos = tait_coefficient(self.rho0, case.fluid.gravity, case.eos_height, self.gamma)
         self.grid = CellGrid(*self.box, 2.0 * self.h)
+        # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours within 2h,
+        # plus the virtual particles; widened whenever a particle has more
+        self.list_room = int(1.5 * math.pi * (2.0 * case.sph.h_over_dx) ** 2) + 8
         self.time = 0.0
         self.step_count = 0
         self.last_dt = 0.0
@@ -196,24 +199,33 @@ class Simulation:
         n = P.n_total
         with self.phase("neighbour search"):
             g.build(P.x, P.y, n)
+        n_targets = P.n_owned + P.n_halo if self.wide_halo else P.n_owned
         with self.phase("pass 1"):
-            pass_one(P.n_owned + P.n_halo if self.wide_halo else P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m,
-                     P.kind, self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy,
-                     P.xsph_x, P.xsph_y, P.n_neigh)
+            while True:
+                listed = self.buffer("listed", n_targets, np.int32, shape=(self.list_room,))
+                n_listed = self.buffer("n_listed", n_targets, np.int32)
+                pass_one(n_targets, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, s.spacing, g.cell_of,
+                         g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x,
+                         P.xsph_y, P.n_neigh, listed, n_listed)
+                most = int(n_listed[:n_targets].max(initial=0))
+                if most <= self.list_room:
+                    break
+                self.list_room = most + most // 4
+                del self._scratch["listed"]
         if not self.wide_halo:
             with self.phase("strain exchange"):
                 self.domain.update_halo(P)
         with self.phase("ghosts"):
             mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
         reaction = self.buffer("reaction", n, shape=(len(self.walls.bodies), 3))
-        c_sound = self.buffer("c_sound", n)
-        inv_rho2 = self.buffer("inv_rho2", n)
+        c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy = (self.buffer(name, n) for name in
+                                                        ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
         with self.phase("pass 2"):
-            particle_factors(n, P.p, P.rho, self.b_eos, self.gamma, c_sound, inv_rho2)
-            pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, P.sxx, P.sxy, P.syy,
-                     self.h, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, g.span, c_sound, inv_rho2,
-                     s.alpha, s.beta, self.case.fluid.viscosity, s.spacing, self.case.repulsion_strength,
-                     s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
+            particle_factors(n, P.p, P.rho, P.sxx, P.sxy, P.syy, self.b_eos, self.gamma, self.case.fluid.viscosity,
+                             c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy)
+            pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, self.h, listed, n_listed,
+                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, s.alpha, s.beta, s.spacing,
+                     self.case.repulsion_strength, s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
                      self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
         self.evaluations += 1

@@ -27,14 +27,14 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
     grid.build(x, y, 2)
     args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span)
-    pass_one(2, x, y, vx, vy, rho, m, kind, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
-             out["xsph_x"], out["xsph_y"], n_neigh)
+    listed, n_listed = np.zeros((2, 8), np.int32), np.zeros(2, np.int32)
+    pass_one(2, x, y, vx, vy, rho, m, kind, h, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
+             out["xsph_x"], out["xsph_y"], n_neigh, listed, n_listed)
     reaction = np.zeros((2, 1, 3))
-    c_sound, inv_rho2 = np.zeros(2), np.zeros(2)
-    particle_factors(2, p, rho, 1.0e5, 7.0, c_sound, inv_rho2)
-    pass_two(2, x, y, vx, vy, rho, p, m, kind, body, out["sxx"], out["sxy"], out["syy"], h, *args,
-             c_sound, inv_rho2, 0.01, 0.0, 0.0, h, 10.0, 12, 4, 0.0, 0.0, np.zeros((1, 2)),
-             out["ax"], out["ay"], reaction)
+    factors = [np.zeros(2) for _ in range(5)]
+    particle_factors(2, p, rho, out["sxx"], out["sxy"], out["syy"], 1.0e5, 7.0, 0.0, *factors)
+    pass_two(2, x, y, vx, vy, rho, m, kind, body, h, listed, n_listed, *factors, 0.01, 0.0, h, 10.0, 12, 4,
+             0.0, 0.0, np.zeros((1, 2)), out["ax"], out["ay"], reaction)
     return out, reaction
 
 
@@ -135,3 +135,17 @@ def test_a_plugin_that_does_not_schedule_its_next_output_stops_the_run_by_name(c
     with pytest.raises(RuntimeError, match="output plugin Stuck left its next output time at 0 s"):
         sim.run()
     assert sim.step_count == 1
+
+
+def test_a_neighbour_table_too_narrow_is_widened_and_gives_the_same_forces(comm):
+    case = tank_case(sph={"h_over_dx": 1.3})
+    roomy = Simulation(case, comm)
+    narrow = Simulation(case, comm)
+    narrow.list_room = 3
+    narrow.evaluate()
+    P, Q = roomy.particles, narrow.particles
+    water = P.fluid_mask()
+    assert narrow.list_room > 20  # h = 1.3 dx holds about 20 neighbours within 2h
+    assert np.count_nonzero(Q.owned("n_neigh")[water] > 3) > 0.9 * np.count_nonzero(water)
+    for name in ("ax", "ay", "drho", "sxx"):
+        assert np.array_equal(Q.owned(name), P.owned(name)), name
