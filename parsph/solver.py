@@ -18,6 +18,11 @@ from .particles import FIELDS, FLUID, GHOST, WALL, ParticleSet
 from .walls import Walls, count_ghosts, fill_ghosts, mirror_strain
 
 
+# steps between reorderings of the owned rows by cell: in 10 steps a particle moves a small fraction of a cell,
+# so the neighbour loops kept their speed (benchmark.py) while the reordering's cost fell tenfold
+SORT_INTERVAL = 10
+
+
 class BlowUp(RuntimeError):
     """The run produced a non-finite value or a water speed above the case's bound."""
 
@@ -30,12 +35,26 @@ def equation_of_state(n, kind, rho, p, rho0, b, gamma):
 
 
 @numba.njit(cache=True)
-def max_sound_speed(n, kind, rho, rho0, b, gamma):
+def water_extremes(n, kind, vx, vy, rho, ax, ay, rho0):
+    """Largest speed^2, smallest and largest density (rho0 if larger / smaller) and largest acceleration^2
+    of the water among the first n rows, in one pass; a NaN velocity or density makes the speed^2 and the
+    smallest density NaN."""
+    v2_max = 0.0
+    a2_max = 0.0
+    rho_min = rho0
     rho_max = rho0
+    nan_seen = False
     for i in range(n):
-        if kind[i] == FLUID and rho[i] > rho_max:
-            rho_max = rho[i]
-    return sound_speed(tait_pressure(rho_max, rho0, b, gamma), rho_max, b, gamma)
+        if kind[i] == FLUID:
+            v2 = vx[i] * vx[i] + vy[i] * vy[i]
+            nan_seen = nan_seen or v2 != v2 or rho[i] != rho[i]
+            v2_max = max(v2_max, v2)
+            rho_min = min(rho_min, rho[i])
+            rho_max = max(rho_max, rho[i])
+            a2_max = max(a2_max, ax[i] * ax[i] + ay[i] * ay[i])
+    if nan_seen:
+        return math.nan, math.nan, rho_max, a2_max
+    return v2_max, rho_min, rho_max, a2_max
 
 
 class Simulation:
@@ -244,7 +263,7 @@ class Simulation:
         P.reserve(n_src + n_ghost)
         self.ghost_parent = self.buffer("ghost_parent", n_src + n_ghost, np.int64)
         self.ghost_reflection = self.buffer("ghost_reflection", n_src + n_ghost, shape=(4,))
-        fill_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, offsets, n_src, FLUID, GHOST,
+        fill_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, counts, offsets, n_src, FLUID, GHOST,
                     start, tangent, normal, extent, velocity, body, corners, reach, self.ghost_parent,
                     self.ghost_reflection)
         P.n_ghost = n_ghost
@@ -277,7 +296,8 @@ class Simulation:
                 self.domain.check_particles(P.owned("gid"), self.n_particles_initial - int(removed),
                                             self.gid_checksum_initial - removed_gids, self.step_count)
         with self.phase("sort by cell"):
-            P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned))
+            if self.step_count % SORT_INTERVAL == 0:
+                P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned))
         P.n_halo = P.n_ghost = 0
 
     def forget(self, leaving):
@@ -314,10 +334,8 @@ class Simulation:
         if case.fixed_dt is not None:
             return case.fixed_dt
         P = self.particles
-        n = P.n_owned
-        c_max = max_sound_speed(n, P.kind, P.rho, self.rho0, self.b_eos, self.gamma)
-        water = P.fluid_mask()
-        a2 = np.max(P.owned("ax")[water] ** 2 + P.owned("ay")[water] ** 2, initial=0.0)
+        _, _, rho_max, a2 = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
+        c_max = sound_speed(tait_pressure(rho_max, self.rho0, self.b_eos, self.gamma), rho_max, self.b_eos, self.gamma)
         dt = case.time.courant * self.h / c_max
         if a2 > 0.0:
             dt = min(dt, case.time.force_factor * math.sqrt(self.h / math.sqrt(a2)))
@@ -326,9 +344,7 @@ class Simulation:
     def check_health(self):
         """Stop on a non-finite value or a speed above the bound; note whether migration is due."""
         P = self.particles
-        water = P.fluid_mask()
-        speed2 = np.max(P.owned("vx")[water] ** 2 + P.owned("vy")[water] ** 2, initial=0.0)
-        rho_min = np.min(P.owned("rho")[water], initial=self.rho0)
+        speed2, rho_min, _, _ = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
         bad = not (speed2 <= self.case.max_speed ** 2) or not (rho_min > 0.0)
         # one reduction serves the health check, tells whether particles drifted far enough to migrate, and
         # gives every rank the same stop request and wall clock (the slowest rank's) for checkpoints
@@ -341,6 +357,7 @@ class Simulation:
         if any_bad > 0.0:
             detail = ""
             if bad:
+                water = P.fluid_mask()
                 speed = np.hypot(P.owned("vx")[water], P.owned("vy")[water])
                 worst = int(np.argmax(np.where(np.isfinite(speed), speed, np.inf)))
                 detail = (f" (rank {self.domain.rank}: particle gid {int(P.owned('gid')[water][worst])} at "

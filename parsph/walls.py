@@ -235,17 +235,18 @@ def _reflection(nx, ny):
 
 
 @numba.njit(parallel=True, cache=True)
-def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, offsets, n_src, fluid_kind, ghost_kind,
+def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, counts, offsets, n_src, fluid_kind, ghost_kind,
                 start, tangent, normal, extent, velocity, seg_body, corners, reach, parent,
                 reflection):
-    """Write the ghost rows at n_src + offsets[i]: mirrored position and velocity, the parent's other fields.
+    """Write the counts[i] ghost rows of particle i at n_src + offsets[i]: mirrored position and velocity,
+    the parent's other fields.
 
     `reflection[g]` holds the 2x2 reflection (row-major) that maps the parent's vectors to the ghost's, so
     tensors of pass 1 can be mirrored as R S R^T.
     """
     n_seg = start.shape[0]
     for i in numba.prange(n_src):
-        if kind[i] != fluid_kind:
+        if kind[i] != fluid_kind or counts[i] == 0:
             continue
         g = n_src + offsets[i]
         for s in range(n_seg):

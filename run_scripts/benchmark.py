@@ -1,10 +1,11 @@
 """Throughput of the solver on a 2-D dam break: particle-steps and neighbour pairs per second, memory, phases.
 
 Prints medians of several repeats of a fixed number of steps; the first force evaluation (JIT compile
-or cache load) is timed apart. A particle-step is one force evaluation of one particle (water and
-wall virtual particles both count). Usage:
+or cache load) is timed apart, and a small warm-up run loads every kernel before the memory baseline is
+taken, so the peak memory per particle holds the particles' data, not the compiled code. A particle-step
+is one force evaluation of one particle (water and wall virtual particles both count). Usage:
   python run_scripts/benchmark.py [--water 20000] [--steps 200] [--repeats 3] [--h-over-dx 1.0]
-  python run_scripts/benchmark.py --ranks 1 2 --water 100000   # scaling: each rank count under mpiexec
+  python run_scripts/benchmark.py --ranks 1 2 --water 20000 80000 320000 --h-over-dx 1.3   # the table
   python run_scripts/benchmark.py --ranks 1 2 --water 100000 --io   # and the cost of a particle file
 """
 import argparse
@@ -57,6 +58,10 @@ def measure(args):
 
     comm = MPI.COMM_WORLD
     threads = configure_threads(comm, args.threads)
+    warm_up = Simulation(dam_break_case(2000, args.h_over_dx, args.strain_halo), comm)
+    for _ in range(3):
+        warm_up.step(warm_up.next_dt())
+    del warm_up
     rss_before = rss_bytes()
     case = dam_break_case(args.water, args.h_over_dx, args.strain_halo)
     started = time.perf_counter()
@@ -87,7 +92,8 @@ def measure(args):
         "water": n_water, "particles": n_particles, "h_over_dx": args.h_over_dx, "first_evaluation_s": first,
         "rates": rates, "rate": median, "pair_rate": statistics.median(pair_rates),
         "neighbours": statistics.median(pair_rates) / median * n_particles / n_water,
-        "bytes_per_particle": peak / n_particles, "phases": phase_runs[best],
+        "bytes_per_particle": peak / n_particles, "peak_rss": sim.domain.sum([rss_bytes()])[0],
+        "phases": phase_runs[best],
         "load_ratio": sim.domain.load_ratio(P.owned("kind")), "io": io,
         "halo_rows": int(sim.domain.sum([P.n_halo])[0]),
     }
@@ -136,7 +142,8 @@ def report(result):
           f"{', '.join(f'{r / 1e6:.3f}' for r in result['rates'])})")
     print(f"  neighbour pairs per second: {result['pair_rate'] / 1e6:.2f} M; mean neighbours per water particle "
           f"{result['neighbours']:.1f}; load ratio {result['load_ratio']:.3f}; halo rows {result['halo_rows']}")
-    print(f"  peak memory above start-up: {result['bytes_per_particle']:.0f} B per particle")
+    print(f"  peak memory above the warmed-up start: {result['bytes_per_particle']:.0f} B per particle "
+          f"(peak resident size {result['peak_rss'] / 2**20:.0f} MiB, all ranks)")
     total = sum(result["phases"].values())
     print("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in result["phases"].items() if t > 0)
           + f" (sum {1e3 * total:.2f} ms)")
@@ -147,9 +154,26 @@ def report(result):
               f"{figures['bytes_per_particle']:.0f} B per particle")
 
 
+def summary(results):
+    """One line per run: the figures the performance table in the README quotes."""
+    print(f"{'particles':>10} {'ranks x threads':>15} {'M part-steps/s':>14} {'M pairs/s':>9} {'neighbours':>10} "
+          f"{'B/particle':>10} {'cost vs smallest':>16} {'speedup vs 1 rank':>17}")
+    smallest = {}
+    one_rank = {}
+    for r in results:
+        cost = r["ranks"] * r["threads"] / r["rate"]
+        smallest.setdefault((r["ranks"], r["threads"]), cost)
+        if r["ranks"] == 1:
+            one_rank[r["water"]] = r["rate"]
+        speedup = r["rate"] / one_rank[r["water"]] if r["water"] in one_rank else float("nan")
+        print(f"{r['particles']:>10} {r['ranks']:>9} x {r['threads']:<3} {r['rate'] / 1e6:>14.3f} "
+              f"{r['pair_rate'] / 1e6:>9.2f} {r['neighbours']:>10.1f} {r['bytes_per_particle']:>10.0f} "
+              f"{cost / smallest[(r['ranks'], r['threads'])]:>16.2f} {speedup:>17.2f}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--water", type=int, default=20000, help="water particles (about)")
+    parser.add_argument("--water", type=int, nargs="+", default=[20000], help="water particles (about), one or more")
     parser.add_argument("--steps", type=int, default=200, help="steps per repeat")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--h-over-dx", type=float, default=1.0)
@@ -162,21 +186,22 @@ def main():
     args = parser.parse_args()
     if args.ranks:
         results = []
-        for ranks in args.ranks:
-            with tempfile.TemporaryDirectory() as tmp:
-                out = Path(tmp) / "result.json"
-                mpiexec = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
-                command = [mpiexec, "-n", str(ranks), sys.executable, __file__, "--json", str(out),
-                           "--water", str(args.water), "--steps", str(args.steps), "--repeats", str(args.repeats),
-                           "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads),
-                           "--strain-halo", args.strain_halo] + ["--io"] * args.io
-                subprocess.run(command, check=True)
-                results.append(json.loads(out.read_text()))
-            report(results[-1])
-        base = results[0]
-        for result in results[1:]:
-            print(f"speedup {base['ranks']} -> {result['ranks']} ranks: {result['rate'] / base['rate']:.2f}")
+        for water in args.water:
+            for ranks in args.ranks:
+                with tempfile.TemporaryDirectory() as tmp:
+                    out = Path(tmp) / "result.json"
+                    mpiexec = (shutil.which("mpiexec", path=str(Path(sys.executable).parent))
+                               or shutil.which("mpiexec"))
+                    command = [mpiexec, "-n", str(ranks), sys.executable, __file__, "--json", str(out),
+                               "--water", str(water), "--steps", str(args.steps), "--repeats", str(args.repeats),
+                               "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads),
+                               "--strain-halo", args.strain_halo] + ["--io"] * args.io
+                    subprocess.run(command, check=True)
+                    results.append(json.loads(out.read_text()))
+                report(results[-1])
+        summary(results)
         return
+    args.water = args.water[0]
     result = measure(args)
     if MPI.COMM_WORLD.Get_rank() == 0:
         if args.json:
