@@ -9,57 +9,71 @@ class CellGrid:
     A neighbour within `reach` lies at most `span` cells away in x and in y. Cells smaller than the reach
     (span 3) cut the candidates scanned per particle from (6h)^2 to (4.7h)^2 of area for a reach of 2h,
     against the (2h)^2 pi holding the neighbours: pass 2 ran 32 % faster than with span 1 at 20 000
-    particles and h = 1.3 dx (run_scripts/benchmark.py). Each build fits the grid to the occupied box, so a
-    rank's grid covers its slab, not the whole flume, and the counting sort stays O(particles). Particles
-    outside the limiting box [x_min, x_max] x [y_min, y_max] join the nearest edge cell, which keeps every
-    neighbour within `span` cells.
+    particles and h = 1.3 dx (run_scripts/benchmark.py). Each build fits the grid to the particles, so a
+    rank's grid covers its slab, not the whole flume, and the counting sort stays O(particles).
+    Particles outside the limiting box [x_min, x_max] x [y_min, y_max] join the nearest edge cell, which
+    keeps every neighbour within `span` cells.
     """
 
     def __init__(self, x_min, x_max, y_min, y_max, reach, span=3):
         self.span = int(span)
-        self.cell = float(reach) / self.span
+        self.reach = float(reach)
+        self.cell = self.reach / self.span
         self.limits = np.array([x_min, x_max, y_min, y_max], float)
         self.x_min, self.y_min, self.ncx, self.ncy = float(x_min), float(y_min), 1, 1
         self.cell_start = np.zeros(2, np.int64)
         self.order = np.zeros(0, np.int64)
         self.cell_of = np.zeros(0, np.int64)
 
-    def build(self, x, y, n):
-        """Sort the first n particles into cells of a grid fitted to them."""
+    def build(self, x, y, n, kind=None, passive=-1):
+        """Sort the first n particles into cells of a grid fitted to them.
+
+        Particles of kind `passive` (the walls' virtual particles: neighbours, never targets) matter only
+        within `reach` of the others. The grid covers the others' box widened by the reach, and passive
+        particles beyond it go in no cell (cell_of -1, last in `order`): a wall along the whole tank would
+        otherwise stretch every rank's grid over the tank, mostly empty cells.
+        """
         if len(self.order) < n:
             self.order = np.zeros(int(1.25 * n) + 16, np.int64)
             self.cell_of = np.zeros(len(self.order), np.int64)
-        x_lo, x_hi, y_lo, y_hi = occupied_box(x, y, n, *self.limits)
+        if kind is None:
+            kind = np.zeros(n, np.int8)
+        x_lo, x_hi, y_lo, y_hi = occupied_box(x, y, n, kind, passive, self.reach, *self.limits)
         self.x_min, self.y_min = x_lo, y_lo
         self.ncx = int((x_hi - x_lo) / self.cell) + 1
         self.ncy = int((y_hi - y_lo) / self.cell) + 1
         if len(self.cell_start) < self.ncx * self.ncy + 1:
             self.cell_start = np.zeros(int(1.25 * self.ncx * self.ncy) + 16, np.int64)
-        counting_sort(x, y, n, self.x_min, self.y_min, self.cell, self.ncx, self.ncy,
+        counting_sort(x, y, n, kind, passive, self.x_min, self.y_min, self.cell, self.ncx, self.ncy,
                       self.cell_of, self.cell_start, self.order)
 
     def cells_of(self, x, y):
         """Cell index of each point in the grid of the last build (points outside join the nearest edge cell)."""
         return cell_indices(x, y, len(x), self.x_min, self.y_min, self.cell, self.ncx, self.ncy)
 
-    def sorted_by_cell(self, x, y, n):
-        """Permutation that sorts the first n particles by cell, stable; valid until the next build."""
-        self.build(x, y, n)
+    def sorted_by_cell(self, x, y, n, kind=None, passive=-1):
+        """Permutation that sorts the first n particles by cell (those in no cell last), stable; valid until
+        the next build."""
+        self.build(x, y, n, kind, passive)
         return self.order[:n]
 
 
 @numba.njit(cache=True)
-def occupied_box(x, y, n, x_min, x_max, y_min, y_max):
-    """Bounding box of the first n points, clipped to [x_min, x_max] x [y_min, y_max] (NaNs are ignored)."""
-    x_lo, x_hi, y_lo, y_hi = x_max, x_min, y_max, y_min
+def occupied_box(x, y, n, kind, passive, margin, x_min, x_max, y_min, y_max):
+    """Bounding box of the first n points not of kind `passive`, widened by `margin` and clipped to
+    [x_min, x_max] x [y_min, y_max] (NaNs are ignored); one point at the box's corner if there are none."""
+    x_lo, x_hi, y_lo, y_hi = np.inf, -np.inf, np.inf, -np.inf
     for i in range(n):
-        x_lo = min(x_lo, x[i])
-        x_hi = max(x_hi, x[i])
-        y_lo = min(y_lo, y[i])
-        y_hi = max(y_hi, y[i])
-    x_lo = max(x_lo, x_min)
-    y_lo = max(y_lo, y_min)
-    return x_lo, max(min(x_hi, x_max), x_lo), y_lo, max(min(y_hi, y_max), y_lo)
+        if kind[i] != passive:
+            x_lo = min(x_lo, x[i])
+            x_hi = max(x_hi, x[i])
+            y_lo = min(y_lo, y[i])
+            y_hi = max(y_hi, y[i])
+    if x_lo > x_hi or y_lo > y_hi:
+        return x_min, x_min, y_min, y_min
+    x_lo = min(max(x_lo - margin, x_min), x_max)
+    y_lo = min(max(y_lo - margin, y_min), y_max)
+    return x_lo, max(min(x_hi + margin, x_max), x_lo), y_lo, max(min(y_hi + margin, y_max), y_lo)
 
 
 @numba.njit(cache=True)
@@ -78,11 +92,17 @@ def cell_indices(x, y, n, x_min, y_min, cell, ncx, ncy):
 
 
 @numba.njit(cache=True)
-def counting_sort(x, y, n, x_min, y_min, cell, ncx, ncy, cell_of, cell_start, order):
-    """Stable counting sort: afterwards cell c holds order[cell_start[c] : cell_start[c + 1]]."""
+def counting_sort(x, y, n, kind, passive, x_min, y_min, cell, ncx, ncy, cell_of, cell_start, order):
+    """Stable counting sort: afterwards cell c holds order[cell_start[c] : cell_start[c + 1]]; particles of
+    kind `passive` outside the grid get cell_of -1 and follow the last cell in `order`."""
     n_cells = ncx * ncy
+    x_end = x_min + ncx * cell
+    y_end = y_min + ncy * cell
     cell_start[: n_cells + 1] = 0
     for i in range(n):
+        if kind[i] == passive and not (x_min <= x[i] < x_end and y_min <= y[i] < y_end):
+            cell_of[i] = -1
+            continue
         c = cell_index(x[i], y[i], x_min, y_min, cell, ncx, ncy)
         cell_of[i] = c
         cell_start[c] += 1
@@ -91,8 +111,14 @@ def counting_sort(x, y, n, x_min, y_min, cell, ncx, ncy, cell_of, cell_start, or
     # cell_start[c] is now the end of cell c; filling backwards moves it to the start and keeps the order
     for i in range(n - 1, -1, -1):
         c = cell_of[i]
-        cell_start[c] -= 1
-        order[cell_start[c]] = i
+        if c >= 0:
+            cell_start[c] -= 1
+            order[cell_start[c]] = i
+    placed = cell_start[n_cells]
+    for i in range(n):
+        if cell_of[i] < 0:
+            order[placed] = i
+            placed += 1
 
 
 @numba.njit(inline="always", cache=True)
@@ -114,11 +140,13 @@ def row_range(c, row, ncx, span, cell_start):
 
 @numba.njit(cache=True)
 def count_pairs_within(x, y, n, radius, cell_of, cell_start, order, ncx, ncy, span):
-    """Number of neighbours j != i with |x_i - x_j| < radius, per particle, through the cell list."""
+    """Number of neighbours j != i with |x_i - x_j| < radius, per particle in a cell, through the cell list."""
     counts = np.zeros(n, np.int64)
     r2max = radius * radius
     for i in range(n):
         c = cell_of[i]
+        if c < 0:
+            continue
         first_row, end_row = stencil_rows(c, ncx, ncy, span)
         for row in range(first_row, end_row):
             start, end = row_range(c, row, ncx, span, cell_start)

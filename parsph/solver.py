@@ -85,6 +85,7 @@ class Simulation:
         self.time = 0.0
         self.step_count = 0
         self.last_dt = 0.0
+        self.dt_bound, self.dt_bound_step = math.inf, None
         self.n_lost = 0
         self.evaluations = 0
         self.particle_evaluations = 0
@@ -217,7 +218,7 @@ class Simulation:
             self.make_ghosts()
         n = P.n_total
         with self.phase("neighbour search"):
-            g.build(P.x, P.y, n)
+            g.build(P.x, P.y, n, P.kind, WALL)
         n_targets = P.n_owned + P.n_halo if self.wide_halo else P.n_owned
         with self.phase("pass 1"):
             while True:
@@ -297,7 +298,7 @@ class Simulation:
                                             self.gid_checksum_initial - removed_gids, self.step_count)
         with self.phase("sort by cell"):
             if self.step_count % SORT_INTERVAL == 0:
-                P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned))
+                P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned, P.kind, WALL))
         P.n_halo = P.n_ghost = 0
 
     def forget(self, leaving):
@@ -329,28 +330,38 @@ class Simulation:
             self.check_health()
 
     def next_dt(self):
-        """The case's fixed dt, or the CFL bound (17) and the force bound, reduced over ranks."""
-        case = self.case
-        if case.fixed_dt is not None:
-            return case.fixed_dt
-        P = self.particles
-        _, _, rho_max, a2 = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
+        """The case's fixed dt, or the CFL bound (17) and the force bound, reduced over ranks (by the health
+        check's reduction when it has just seen this state)."""
+        if self.case.fixed_dt is not None:
+            return self.case.fixed_dt
+        if self.dt_bound_step == self.step_count:
+            return self.dt_bound
+        _, _, rho_max, a2 = water_extremes(self.particles.n_owned, self.particles.kind, self.particles.vx,
+                                           self.particles.vy, self.particles.rho, self.particles.ax,
+                                           self.particles.ay, self.rho0)
+        return self.domain.min(self.local_dt_bound(rho_max, a2))
+
+    def local_dt_bound(self, rho_max, a2_max):
+        """This rank's time-step bound from its densest water (the fastest sound) and largest acceleration."""
+        time = self.case.time
         c_max = sound_speed(tait_pressure(rho_max, self.rho0, self.b_eos, self.gamma), rho_max, self.b_eos, self.gamma)
-        dt = case.time.courant * self.h / c_max
-        if a2 > 0.0:
-            dt = min(dt, case.time.force_factor * math.sqrt(self.h / math.sqrt(a2)))
-        return self.domain.min(dt)
+        dt = time.courant * self.h / c_max
+        if a2_max > 0.0:
+            dt = min(dt, time.force_factor * math.sqrt(self.h / math.sqrt(a2_max)))
+        return dt
 
     def check_health(self):
         """Stop on a non-finite value or a speed above the bound; note whether migration is due."""
         P = self.particles
-        speed2, rho_min, _, _ = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
+        speed2, rho_min, rho_max, a2 = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
         bad = not (speed2 <= self.case.max_speed ** 2) or not (rho_min > 0.0)
-        # one reduction serves the health check, tells whether particles drifted far enough to migrate, and
-        # gives every rank the same stop request and wall clock (the slowest rank's) for checkpoints
-        any_bad, drift, stop, wall = self.domain.max_all([
+        # one reduction serves the health check, tells whether particles drifted far enough to migrate, gives
+        # every rank the same stop request and wall clock (the slowest rank's) for checkpoints, and the next
+        # step's dt (the maximum of -dt is minus the minimum)
+        any_bad, drift, stop, wall, minus_dt = self.domain.max_all([
             float(bad), self.domain.drift_outside(P.owned("x")), float(self.stop_requested),
-            wallclock.perf_counter() - self.wall_started])
+            wallclock.perf_counter() - self.wall_started, -self.local_dt_bound(rho_max, a2)])
+        self.dt_bound, self.dt_bound_step = -minus_dt, self.step_count
         self.must_migrate = self.must_migrate or drift > self.domain.drift_allowed
         self.stop_requested = stop > 0.0
         self.wall_clock = wall

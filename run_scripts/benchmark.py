@@ -56,8 +56,10 @@ def measure(args):
     from parsph.particles import FLUID
     from parsph.solver import Simulation
 
-    comm = MPI.COMM_WORLD
-    threads = configure_threads(comm, args.threads)
+    # --independent: every process runs the whole case on its own, all at once, to show what the machine
+    # gives one core while the others are busy too
+    comm = MPI.COMM_SELF if args.independent else MPI.COMM_WORLD
+    threads = configure_threads(MPI.COMM_WORLD, args.threads)
     warm_up = Simulation(dam_break_case(2000, args.h_over_dx, args.strain_halo), comm)
     for _ in range(3):
         warm_up.step(warm_up.next_dt())
@@ -74,7 +76,7 @@ def measure(args):
     for _ in range(args.repeats):
         sim.timers.clear()
         pairs = 0
-        comm.Barrier()
+        MPI.COMM_WORLD.Barrier()
         t0 = time.perf_counter()
         for _ in range(args.steps):
             sim.step(sim.next_dt())
@@ -88,7 +90,8 @@ def measure(args):
     median = statistics.median(rates)
     best = rates.index(statistics.median_low(rates))  # the phases of the median run (of an even count, the lower)
     return {
-        "ranks": comm.Get_size(), "threads": threads, "numba_threading_layer": numba.threading_layer(),
+        "ranks": comm.Get_size(), "threads": threads, "alongside": MPI.COMM_WORLD.Get_size() - comm.Get_size(),
+        "numba_threading_layer": numba.threading_layer(),
         "water": n_water, "particles": n_particles, "h_over_dx": args.h_over_dx, "first_evaluation_s": first,
         "rates": rates, "rate": median, "pair_rate": statistics.median(pair_rates),
         "neighbours": statistics.median(pair_rates) / median * n_particles / n_water,
@@ -135,7 +138,8 @@ def measure_output(sim, repeats):
 
 
 def report(result):
-    print(f"{result['ranks']} rank(s) x {result['threads']} thread(s): {result['water']} water + "
+    alongside = f", {result['alongside']} identical run(s) alongside" if result["alongside"] else ""
+    print(f"{result['ranks']} rank(s) x {result['threads']} thread(s){alongside}: {result['water']} water + "
           f"{result['particles'] - result['water']} wall particles, h/dx = {result['h_over_dx']}")
     print(f"  first evaluation (JIT compile or cache load): {result['first_evaluation_s']:.2f} s")
     print(f"  particle-steps per second: {result['rate'] / 1e6:.3f} M (median; runs "
@@ -156,19 +160,21 @@ def report(result):
 
 def summary(results):
     """One line per run: the figures the performance table in the README quotes."""
-    print(f"{'particles':>10} {'ranks x threads':>15} {'M part-steps/s':>14} {'M pairs/s':>9} {'neighbours':>10} "
+    print(f"{'particles':>10} {'ranks x threads':>19} {'M part-steps/s':>14} {'M pairs/s':>9} {'neighbours':>10} "
           f"{'B/particle':>10} {'cost vs smallest':>16} {'speedup vs 1 rank':>17}")
     smallest = {}
     one_rank = {}
     for r in results:
+        layout = (r["ranks"], r["threads"], r["alongside"])
         cost = r["ranks"] * r["threads"] / r["rate"]
-        smallest.setdefault((r["ranks"], r["threads"]), cost)
-        if r["ranks"] == 1:
+        smallest.setdefault(layout, cost)
+        if layout == (1, 1, 0):
             one_rank[r["water"]] = r["rate"]
         speedup = r["rate"] / one_rank[r["water"]] if r["water"] in one_rank else float("nan")
-        print(f"{r['particles']:>10} {r['ranks']:>9} x {r['threads']:<3} {r['rate'] / 1e6:>14.3f} "
+        label = f"{r['ranks']} x {r['threads']}" + (f" (+{r['alongside']} alone)" if r["alongside"] else "")
+        print(f"{r['particles']:>10} {label:>19} {r['rate'] / 1e6:>14.3f} "
               f"{r['pair_rate'] / 1e6:>9.2f} {r['neighbours']:>10.1f} {r['bytes_per_particle']:>10.0f} "
-              f"{cost / smallest[(r['ranks'], r['threads'])]:>16.2f} {speedup:>17.2f}")
+              f"{cost / smallest[layout]:>16.2f} {speedup:>17.2f}")
 
 
 def main():
@@ -182,6 +188,8 @@ def main():
     parser.add_argument("--strain-halo", default="exchange", choices=["exchange", "wide"],
                         help="[parallel] strain_halo: a second exchange after pass 1, or a 4h halo")
     parser.add_argument("--io", action="store_true", help="also time writing a particle file in each HDF5 mode")
+    parser.add_argument("--independent", action="store_true",
+                        help="with --ranks N: N single-rank runs at once instead of one N-rank run")
     parser.add_argument("--json", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.ranks:
@@ -196,6 +204,7 @@ def main():
                                "--water", str(water), "--steps", str(args.steps), "--repeats", str(args.repeats),
                                "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads),
                                "--strain-halo", args.strain_halo] + ["--io"] * args.io
+                    command += ["--independent"] * args.independent
                     subprocess.run(command, check=True)
                     results.append(json.loads(out.read_text()))
                 report(results[-1])

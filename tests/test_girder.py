@@ -109,8 +109,10 @@ def test_bore_reaches_the_wave_gauge_with_the_surge_front_and_c_d_follows_from_t
     front_at_gauge = diagnostics["t"][np.argmax(diagnostics["front_x"] >= 0.3)]
     # both count water at the gauge's x: the front as particles with 4 neighbours or more, the gauge as
     # a spacing (5 mm) of water-equivalent depth, which stray particles ahead of the front may already
-    # hold (measured: the gauge 18 ms ahead of the front's 5 ms diagnostics rows)
-    assert abs(drag["bore_arrival_time"] - front_at_gauge) < 0.03
+    # hold. Where the spray runs is chaotic: two runs of this case that differed only by round-off (1e-15 m
+    # in x after 400 steps) put the gauge 18 ms and 35 ms ahead of the front's 5 ms diagnostics rows; 50 ms
+    # is 10 cm of bore travel
+    assert abs(drag["bore_arrival_time"] - front_at_gauge) < 0.05
     assert drag["bore_arrival_time"] == t[np.argmax(eta >= 0.005)]
     # the rule of parsph.gauges.Gauges.drag_coefficient, recomputed from forces.csv and gauges.csv
     bore = (t >= drag["bore_arrival_time"] - 1e-9) & (t < drag["bore_arrival_time"] + 0.1 - 1e-9)

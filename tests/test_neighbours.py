@@ -43,3 +43,29 @@ def test_cell_sort_is_a_permutation_with_cells_in_row_order():
     assert np.array_equal(np.sort(order), np.arange(400))
     assert np.all(np.diff(grid.cell_of[order]) >= 0)
     assert grid.cell_start[grid.ncx * grid.ncy] == 400
+
+
+def test_wall_particles_far_from_the_water_stay_out_of_the_grid_and_the_water_still_finds_those_near_it():
+    rng = np.random.default_rng(7)
+    reach = 0.05
+    water = 800
+    walls = 3000
+    # water in a small patch; virtual particles along a floor and a wall 20 reaches long, some near the water
+    x = np.concatenate([rng.uniform(0.3, 0.5, water), rng.uniform(-0.1, 1.0, walls)])
+    y = np.concatenate([rng.uniform(0.0, 0.2, water), rng.uniform(-0.05, 0.01, walls)])
+    kind = np.concatenate([np.zeros(water, np.int8), np.ones(walls, np.int8)])
+    n = water + walls
+    grid = CellGrid(-0.1, 1.0, -0.05, 0.4, reach, 3)
+    grid.build(x, y, n, kind, passive=1)
+    order = grid.order[:n]
+    assert np.array_equal(np.sort(order), np.arange(n))  # every particle in the permutation, cells first
+    in_grid = grid.cell_of[:n] >= 0
+    assert np.all(in_grid[:water]) and not np.all(in_grid[water:])
+    assert grid.cell_start[grid.ncx * grid.ncy] == np.count_nonzero(in_grid)
+    assert grid.ncx * grid.cell < 0.2 + 2 * reach + 2 * grid.cell  # the grid spans the water, not the floor
+    counts = count_pairs_within(x, y, n, reach, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy,
+                                grid.span)
+    expected = brute_force_counts(x, y, reach)[:water]
+    assert np.array_equal(counts[:water], expected)
+    d2_to_walls = (x[:water, None] - x[None, water:]) ** 2 + (y[:water, None] - y[None, water:]) ** 2
+    assert np.count_nonzero(d2_to_walls < reach ** 2) > 100  # walls near the water were found among them

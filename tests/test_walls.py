@@ -25,8 +25,8 @@ def ghosts_of(walls, x, y, vx, vy, reach):
     parent = np.zeros(total, np.int64)
     reflection = np.zeros((total, 4))
     fill_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], arrays["m"],
-                kinds, bodies, counts, offsets, n, FLUID, GHOST, start, tangent, normal, extent, velocity, body, corners,
-                reach, parent, reflection)
+                kinds, bodies, counts, offsets, n, FLUID, GHOST, start, tangent, normal, extent, velocity, body,
+                corners, reach, parent, reflection)
     return arrays, kinds, parent, reflection, counts
 
 
