@@ -79,15 +79,19 @@ class ParticleSet:
         self.n_halo = self.n_ghost = 0
 
     def permute_owned(self, order):
-        """Reorder the owned rows so that row k becomes the old row order[k] (into spare arrays, then swapped)."""
-        spare = self.__dict__.setdefault("_spare", {})
-        for name, array in self.arrays.items():
-            other = spare.get(name)
-            if other is None or other.shape[0] != array.shape[0]:
-                other = np.empty_like(array)
-            gather(array, order, self.n_owned, other)
-            spare[name] = array
-            self.arrays[name] = other
+        """Reorder the owned rows so that row k becomes the old row order[k].
+
+        Each field goes through one scratch array per dtype and back, not into a spare copy of the whole set:
+        that copy was a fifth of the memory per particle.
+        """
+        n = self.n_owned
+        scratch = self.__dict__.setdefault("_scratch", {})
+        for array in self.arrays.values():
+            buffer = scratch.get(array.dtype)
+            if buffer is None or buffer.shape[0] < n:
+                buffer = scratch[array.dtype] = np.empty(max(n, 16) * 5 // 4, array.dtype)
+            gather(array, order, n, buffer)
+            array[:n] = buffer[:n]
 
 
 @numba.njit(parallel=True, cache=True)
