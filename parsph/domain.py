@@ -42,6 +42,7 @@ class Domain:
             self.cuts[1:-1] = self.fixed_cuts
         self._halo_send = np.zeros(0, np.int64)
         self._halo_counts = np.zeros(self.size, np.int64)
+        self._halo_recv_counts = np.zeros(self.size, np.int64)
 
     # ---- ownership ----------------------------------------------------------------------------------
     def owner(self, x):
@@ -68,16 +69,22 @@ class Domain:
         return float(loads.max() / loads.mean()) if loads.mean() > 0 else 1.0
 
     # ---- particle exchanges -------------------------------------------------------------------------
-    def _exchange(self, buffer, send_counts):
-        """Alltoallv of the rows of a float64 (n, k) buffer grouped by destination rank."""
-        recv_counts = np.zeros(self.size, np.int64)
-        self.comm.Alltoall(send_counts, recv_counts)
+    def _exchange(self, buffer, send_counts, recv_counts=None, wait=True):
+        """Alltoallv of the rows of a float64 (n, k) buffer grouped by destination rank; the receive counts
+        are exchanged first unless given. With wait=False the transfer is only started: returns the
+        receive buffer (filled once the returned request completes) and the request."""
+        if recv_counts is None:
+            recv_counts = np.zeros(self.size, np.int64)
+            self.comm.Alltoall(send_counts, recv_counts)
         k = buffer.shape[1]
         received = np.empty((int(recv_counts.sum()), k))
         send_displ = np.concatenate([[0], np.cumsum(send_counts)[:-1]]) * k
         recv_displ = np.concatenate([[0], np.cumsum(recv_counts)[:-1]]) * k
-        self.comm.Alltoallv([np.ascontiguousarray(buffer), send_counts * k, send_displ, MPI.DOUBLE],
-                            [received, recv_counts * k, recv_displ, MPI.DOUBLE])
+        send = [np.ascontiguousarray(buffer), send_counts * k, send_displ, MPI.DOUBLE]
+        recv = [received, recv_counts * k, recv_displ, MPI.DOUBLE]
+        if not wait:
+            return received, (self.comm.Ialltoallv(send, recv), send)
+        self.comm.Alltoallv(send, recv)
         return received, recv_counts
 
     def migrate(self, particles):
@@ -113,26 +120,44 @@ class Domain:
             counts[other] = len(near)
         self._halo_send = np.concatenate(sends) if sends else np.zeros(0, np.int64)
         self._halo_counts = counts
-        received = self._send_rows(P, HALO_FIELDS)
+        received, self._halo_recv_counts = self._exchange(self._pack(P, HALO_FIELDS), counts)
         n = received.shape[0]
         P.reserve(P.n_owned + n)
         for c, name in enumerate(HALO_FIELDS):
             P.arrays[name][P.n_owned : P.n_owned + n] = received[:, c]
         P.n_halo = n
 
-    def update_halo(self, particles, names=STRAIN_FIELDS):
-        """Refresh the named fields of the halo rows from their owners (same rows as the last exchange)."""
+    def split_rows(self, n_owned):
+        """The owned rows other ranks hold as halo (since the last exchange), and the other owned rows."""
+        sent = np.zeros(n_owned, bool)
+        sent[self._halo_send] = True
+        return np.flatnonzero(sent), np.flatnonzero(~sent)
+
+    def start_halo_update(self, particles, names=STRAIN_FIELDS):
+        """Start refreshing the named fields of the halo rows from their owners (the rows of the last
+        exchange); the owners' rows must hold their new values. Returns what finish_halo_update needs."""
         if self.size == 1:
+            return None
+        received, transfer = self._exchange(self._pack(particles, names), self._halo_counts,
+                                            self._halo_recv_counts, wait=False)
+        return names, received, transfer
+
+    def finish_halo_update(self, particles, pending):
+        """Wait for a halo update started by start_halo_update and write it into the halo rows."""
+        if pending is None:
             return
+        names, received, (request, _send_buffer_kept_alive) = pending
+        request.Wait()
         P = particles
-        received = self._send_rows(P, names)
         for c, name in enumerate(names):
             P.arrays[name][P.n_owned : P.n_owned + P.n_halo] = received[:, c]
 
-    def _send_rows(self, P, names):
-        buffer = np.stack([P.arrays[name][self._halo_send].astype(np.float64) for name in names], axis=1)
-        received, _ = self._exchange(buffer.reshape(-1, len(names)), self._halo_counts)
-        return received
+    def _pack(self, P, names):
+        """The rows to send, grouped by destination, one float64 column per named field."""
+        buffer = np.empty((len(self._halo_send), len(names)))
+        for c, name in enumerate(names):
+            buffer[:, c] = P.arrays[name][self._halo_send]
+        return buffer
 
     # ---- reductions ---------------------------------------------------------------------------------
     def min(self, value):

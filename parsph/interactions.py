@@ -11,9 +11,10 @@ from .particles import FLUID, WALL
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, order, ncx, ncy, span,
+def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, order, ncx, ncy, span,
              drho, sxx, sxy, syy, xsph_x, xsph_y, n_neigh, listed, n_listed):
-    """Velocity gradient sums over water and ghost neighbours, for the water particles among [0, n_targets).
+    """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
+    `targets`.
 
     G^ab = sum_j (m_j/rho_j) (v_j - v_i)^b dW_ij/dx_i^a gives the continuity equation (5),
     drho_i = -rho_i tr(G), and the strain rate (7), S = G + G^T - (2/3) tr(G) I. The XSPH sum (13)
@@ -27,7 +28,8 @@ def pass_one(n_targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, 
     reach2 = 4.0 * h * h
     r0_2 = r0 * r0
     room = listed.shape[1]
-    for i in numba.prange(n_targets):
+    for t in numba.prange(len(targets)):
+        i = targets[t]
         n_listed[i] = 0
         if kind[i] != FLUID:
             continue

@@ -219,22 +219,32 @@ class Simulation:
         n = P.n_total
         with self.phase("neighbour search"):
             g.build(P.x, P.y, n, P.kind, WALL)
-        n_targets = P.n_owned + P.n_halo if self.wide_halo else P.n_owned
+        if self.wide_halo:
+            sent_first, rest = np.zeros(0, np.int64), np.arange(P.n_owned + P.n_halo)
+        else:
+            # the rows other ranks hold as halo go first, so that their strain rates travel while the rest is
+            # computed: a rank then waits only if its neighbour is late by more than the rest of pass 1
+            sent_first, rest = self.domain.split_rows(P.n_owned)
+        n_targets = len(sent_first) + len(rest)
+        listed = self.buffer("listed", n_targets, np.int32, shape=(self.list_room,))
+        n_listed = self.buffer("n_listed", n_targets, np.int32)
         with self.phase("pass 1"):
-            while True:
-                listed = self.buffer("listed", n_targets, np.int32, shape=(self.list_room,))
-                n_listed = self.buffer("n_listed", n_targets, np.int32)
-                pass_one(n_targets, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, s.spacing, g.cell_of,
-                         g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x,
-                         P.xsph_y, P.n_neigh, listed, n_listed)
-                most = int(n_listed[:n_targets].max(initial=0))
-                if most <= self.list_room:
-                    break
+            self.pass_one(sent_first, listed, n_listed)
+        with self.phase("strain exchange"):
+            pending = None if self.wide_halo else self.domain.start_halo_update(P)
+        with self.phase("pass 1"):
+            self.pass_one(rest, listed, n_listed)
+        with self.phase("strain exchange"):
+            self.domain.finish_halo_update(P, pending)
+        with self.phase("pass 1"):
+            most = int(n_listed[:n_targets].max(initial=0))
+            while most > self.list_room:
+                # a particle has more neighbours than its row holds: widen the table and list them all again
                 self.list_room = most + most // 4
                 del self._scratch["listed"]
-        if not self.wide_halo:
-            with self.phase("strain exchange"):
-                self.domain.update_halo(P)
+                listed = self.buffer("listed", n_targets, np.int32, shape=(self.list_room,))
+                self.pass_one(np.arange(n_targets), listed, n_listed)
+                most = int(n_listed[:n_targets].max(initial=0))
         with self.phase("ghosts"):
             mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
         reaction = self.buffer("reaction", n, shape=(len(self.walls.bodies), 3))
@@ -250,6 +260,14 @@ class Simulation:
         self.reaction = reaction
         self.evaluations += 1
         self.particle_evaluations += n
+
+    def pass_one(self, rows, listed, n_listed):
+        """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
+        P = self.particles
+        g = self.grid
+        pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, self.case.sph.spacing, g.cell_of,
+                 g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
+                 P.n_neigh, listed, n_listed)
 
     def make_ghosts(self):
         """Mirror every water particle (owned and halo) within kappa h of a wall line across that line."""
