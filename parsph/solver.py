@@ -354,15 +354,15 @@ class Simulation:
             return self.case.fixed_dt
         if self.dt_bound_step == self.step_count:
             return self.dt_bound
-        _, _, rho_max, a2 = water_extremes(self.particles.n_owned, self.particles.kind, self.particles.vx,
-                                           self.particles.vy, self.particles.rho, self.particles.ax,
-                                           self.particles.ay, self.rho0)
+        P = self.particles
+        _, _, rho_max, a2 = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
         return self.domain.min(self.local_dt_bound(rho_max, a2))
 
     def local_dt_bound(self, rho_max, a2_max):
         """This rank's time-step bound from its densest water (the fastest sound) and largest acceleration."""
         time = self.case.time
-        c_max = sound_speed(tait_pressure(rho_max, self.rho0, self.b_eos, self.gamma), rho_max, self.b_eos, self.gamma)
+        p_max = tait_pressure(rho_max, self.rho0, self.b_eos, self.gamma)
+        c_max = sound_speed(p_max, rho_max, self.b_eos, self.gamma)
         dt = time.courant * self.h / c_max
         if a2_max > 0.0:
             dt = min(dt, time.force_factor * math.sqrt(self.h / math.sqrt(a2_max)))
