@@ -12,7 +12,10 @@ from .particles import FIELDS, FLUID
 # what a neighbour's kernels read of a halo particle before pass 1, and after it
 HALO_FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
 STRAIN_FIELDS = ("sxx", "sxy", "syy")
-WALL_WORK = 0.25  # a wall particle is a neighbour but never a target: about a quarter of a water particle's work
+# a wall particle is never a target and only water within 2h scans it: in the benchmark's dam break at 20 000
+# particles, wall particles were 0.7 % of the candidates the water scanned, and most of the floor is far from
+# any water. At a weight of 0.25 the rank holding the long floor got 1.5 % less water than its share.
+WALL_WORK = 0.05
 HISTOGRAM_BINS = 16384
 
 
