@@ -29,15 +29,12 @@ class ParticleSet:
     def __init__(self, capacity=0):
         self.capacity = max(int(capacity), 16)
         self.arrays = {name: np.zeros(self.capacity, dtype) for name, dtype in FIELDS.items()}
+        # each field is also a plain attribute (P.x), kept pointing at the same array as self.arrays: the
+        # step reads about a hundred of them, and a __getattr__ lookup cost a tenth of its fixed overhead
+        self.__dict__.update(self.arrays)
         self.n_owned = 0
         self.n_halo = 0
         self.n_ghost = 0
-
-    def __getattr__(self, name):
-        arrays = self.__dict__.get("arrays")
-        if arrays is not None and name in arrays:
-            return arrays[name]
-        raise AttributeError(name)
 
     @property
     def n_total(self):
@@ -52,6 +49,7 @@ class ParticleSet:
             grown = np.zeros(new_capacity, old.dtype)
             grown[: self.capacity] = old
             self.arrays[name] = grown
+        self.__dict__.update(self.arrays)
         self.capacity = new_capacity
 
     def add_owned(self, **values):

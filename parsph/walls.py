@@ -55,6 +55,8 @@ class Walls:
         self.corners = self._corners()
         self.body_centres = self._body_centres()
         self.time = 0.0
+        self.moving = bool(np.any(self.velocity != 0.0))
+        self._kernel_arrays = (None, None)
 
     @property
     def start(self):
@@ -132,7 +134,11 @@ class Walls:
         `extent[s]` is the range [0, length] of the foot's position along the tangent from `start[s]` over
         which the segment mirrors; a segment that has left gets an empty range. A corner counts while both
         its segments are active and still meet (the gate's lower end leaves the tank floor as it rises).
+        Walls that never move build them once; a moving gate rebuilds them at each new time.
         """
+        key = self.time if self.moving else 0.0
+        if self._kernel_arrays[0] == key:
+            return self._kernel_arrays[1]
         start = self.start
         end = self.end
         active = self.active()
@@ -144,8 +150,10 @@ class Walls:
             pb = end[b] if b_end else start[b]
             if active[a] and active[b] and np.all(np.abs(pa - pb) < 1e-9 * max(1.0, float(np.abs(pa).max()))):
                 keep.append((a, b, convex, a_end, b_end))
-        return (np.ascontiguousarray(start), self.tangent, self.normal, extent, self.velocity, self.body,
-                np.array(keep, np.int64).reshape(-1, 5))
+        arrays = (np.ascontiguousarray(start), self.tangent, self.normal, extent, self.velocity, self.body,
+                  np.array(keep, np.int64).reshape(-1, 5))
+        self._kernel_arrays = (key, arrays)
+        return arrays
 
     def virtual_particle_limits(self):
         """Height above which each body's virtual particles leave the computation."""
