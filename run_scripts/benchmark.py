@@ -11,6 +11,7 @@ is one force evaluation of one particle (water and wall virtual particles both c
 import argparse
 import json
 import math
+import os
 import resource
 import shutil
 import statistics
@@ -200,7 +201,10 @@ def main():
                     out = Path(tmp) / "result.json"
                     mpiexec = (shutil.which("mpiexec", path=str(Path(sys.executable).parent))
                                or shutil.which("mpiexec"))
-                    command = [mpiexec, "-n", str(ranks), sys.executable, __file__, "--json", str(out),
+                    # each rank pinned to its cores, as on a cluster: 2-rank rates were 1-3 % higher and steadier
+                    cores = args.threads or max(1, (os.cpu_count() or 1) // ranks)
+                    command = [mpiexec, "-bind-to", f"core:{cores}", "-n", str(ranks), sys.executable, __file__,
+                               "--json", str(out),
                                "--water", str(water), "--steps", str(args.steps), "--repeats", str(args.repeats),
                                "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads),
                                "--strain-halo", args.strain_halo] + ["--io"] * args.io

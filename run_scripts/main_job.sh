@@ -9,5 +9,8 @@ cd "$root"
 case_file="${1:-run_scripts/girder_coarse.toml}"
 name="$(basename "$case_file" .toml)"
 ranks="${PARSPH_RANKS:-2}"
-"$root/.venv/bin/mpiexec" -n "$ranks" "$root/.venv/bin/parsph" run "$case_file" --out "runs/$name" "${@:2}"
+# each rank pinned to its share of the cores (parsph gives it that many Numba threads): steadier steps
+cores=$(( $(nproc) / ranks > 0 ? $(nproc) / ranks : 1 ))
+"$root/.venv/bin/mpiexec" -bind-to "core:$cores" -n "$ranks" \
+    "$root/.venv/bin/parsph" run "$case_file" --out "runs/$name" "${@:2}"
 "$root/.venv/bin/python" postprocessing/report.py "runs/$name" --animation
