@@ -52,17 +52,14 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
                 dx = x[i] - x[j]
                 dy = y[i] - y[j]
                 r2 = dx * dx + dy * dy
-                if kind[j] == WALL:
-                    if r2 <= r0_2:
-                        if n_list < room:
-                            listed[i, n_list] = j
-                        n_list += 1
-                    continue
-                if r2 >= reach2:
+                wall = kind[j] == WALL
+                if r2 > r0_2 if wall else r2 >= reach2:
                     continue
                 if n_list < room:
                     listed[i, n_list] = j
                 n_list += 1
+                if wall:
+                    continue
                 r = math.sqrt(r2)
                 count += 1
                 dvx = vx[j] - vx[i]
