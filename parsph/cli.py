@@ -138,8 +138,9 @@ def run(args, checkpoint=None):
         log.warning("stopped at t = %.6g s, step %d; continue with: parsph restart %s", sim.time, sim.step_count,
                     plugins[-1].written[-1])
         return 0
-    log.info("done: %d steps to t = %.4g s in %.1f s (%.3g particle-steps/s)", sim.step_count, sim.time,
-             sim.wall_seconds, sim.particle_evaluations / max(sim.wall_seconds, 1e-30))
+    evaluations = sim.domain.sum([sim.particle_evaluations])[0]
+    log.info("done: %d steps to t = %.4g s in %.1f s (%.3g particle-steps/s over all ranks)", sim.step_count,
+             sim.time, sim.wall_seconds, evaluations / max(sim.wall_seconds, 1e-30))
     return 0
 
 

@@ -79,7 +79,23 @@ SCHEMA = {
         Key("h_over_dx", float, 1.0, "-", "smoothing length over spacing; the paper's reading is 1.0", positive=True),
         Key("alpha", float, 0.01, "-", "artificial viscosity alpha of (12)", non_negative=True),
         Key("beta", float, 0.0, "-", "artificial viscosity beta of (12)", non_negative=True),
-        Key("xsph_eps", float, 0.01, "-", "XSPH coefficient eps of (13)", non_negative=True),
+        Key("xsph_eps", float, 0.01, "-", "XSPH coefficient eps of (13) (with xsph_rule = 'scaled': its value at "
+            "xsph_reference_h and xsph_reference_dt)", non_negative=True),
+        Key("xsph", str, "velocity", "", "form of XSPH (13): 'velocity', the paper's, each step the smoothed velocity "
+            "replaces the water's velocity; 'position', Monaghan's, it only moves the particle",
+            choices=("velocity", "position")),
+        Key("xsph_rule", str, "scaled", "", "'scaled': xsph_eps applied as xsph_eps (dt / xsph_reference_dt) "
+            "(xsph_reference_h / h)^2 in each step of the velocity form, which keeps the velocity smoothing's diffusivity eps h^2 / dt of "
+            "the reference (at the paper's 2.5 mm and 1e-5 s exactly its eps); 'literal': xsph_eps applied each "
+            "step as given, which needs a fixed dt (README, XSPH)", choices=("scaled", "literal")),
+        Key("xsph_reference_h", float, 0.0025, "m", "smoothing length the scaled xsph_eps belongs to (the paper's, "
+            "Table 1)", positive=True),
+        Key("xsph_reference_dt", float, 1.0e-5, "s", "time step the scaled xsph_eps belongs to (the paper's, Table 1)",
+            positive=True),
+        Key("initial_jitter", float, 0.0, "-", "displace each water particle's start by a uniform random amount up "
+            "to this fraction of a spacing in x and y (seeded by jitter_seed): runs that differ by round-off, for "
+            "spread studies", non_negative=True),
+        Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
         Key("ghost_kappa", float, 2.0, "-", "ghosts mirror water within kappa*h of a wall", positive=True),
         Key("wall_layout", str, "paper", "", "'paper': virtual particles on the wall surface, water from one "
             "spacing off it; 'surface_fitted': virtual particles half a spacing inside the solid, water from half a "
@@ -255,6 +271,14 @@ class Case:
     def fixed_dt(self):
         return None if self.time.dt == "adaptive" else float(self.time.dt)
 
+    def xsph_eps_applied(self, dt):
+        """The eps that multiplies the XSPH sum in a step of length dt (xsph_rule)."""
+        s = self.sph
+        # Monaghan's form moves a particle by eps times a velocity whatever the step: nothing to scale
+        if s.xsph_rule == "literal" or s.xsph == "position":
+            return s.xsph_eps
+        return s.xsph_eps * (dt / s.xsph_reference_dt) * (s.xsph_reference_h / self.smoothing_length) ** 2
+
 
 def parse_override(text):
     """'section.key=value' -> (section, key, value), the value read as a TOML literal or else a string."""
@@ -397,11 +421,34 @@ def _check_consistency(case, source):
         raise CaseError(f"{source}: [time] dt = {dt!r}: expected a number or 'adaptive'")
     if not isinstance(dt, str) and dt <= 0:
         raise CaseError(f"{source}: [time] dt = {dt!r}: must be > 0")
+    _check_xsph(case, source)
     cfl = case.time.courant * case.smoothing_length / case.sound_speed
     if case.fixed_dt is not None and case.fixed_dt > cfl:
         raise CaseError(f"{source}: [time] dt = {case.fixed_dt:g} s breaks the CFL bound (17): "
                         f"dt <= C_cour h / c0 = {case.time.courant:g} x {case.smoothing_length:g} / "
                         f"{case.sound_speed:.4g} = {cfl:.4g} s")
+
+
+# a velocity smoothing stronger than this per step stops being a gentle average of the neighbours (at 1 the
+# particle takes its neighbours' mean velocity outright); the paper's largest is 0.010
+XSPH_EPS_STEP_LIMIT = 0.1
+
+
+def _check_xsph(case, source):
+    """The velocity smoothing acts once per step: its rule must give a known, moderate eps at the case's dt."""
+    s = case.sph
+    if s.xsph == "position":
+        return
+    if s.xsph_rule == "literal" and case.fixed_dt is None and s.xsph_eps > 0:
+        raise CaseError(f"{source}: [sph] xsph = 'velocity' with xsph_rule = 'literal' needs a fixed [time] dt: the "
+                        "smoothing acts once per step, so with dt = 'adaptive' its strength per second would follow "
+                        "the varying step; give dt, or set xsph_rule = 'scaled' (eps scaled with each step's dt)")
+    # an adaptive step never exceeds the CFL bound at c0, so the bound gives the largest eps per step
+    dt = case.fixed_dt or case.time.courant * case.smoothing_length / case.sound_speed
+    if case.xsph_eps_applied(dt) > XSPH_EPS_STEP_LIMIT:
+        raise CaseError(f"{source}: [sph] xsph_eps = {s.xsph_eps:g} gives {case.xsph_eps_applied(dt):.4g} per step "
+                        f"at dt = {dt:.4g} s (xsph_rule = {s.xsph_rule!r}), above {XSPH_EPS_STEP_LIMIT}: the "
+                        "velocity smoothing would replace the flow, not smooth it")
 
 
 def _check_gauges_inside(case, source):

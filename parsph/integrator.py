@@ -1,4 +1,4 @@
-"""Kick-drift-kick leapfrog kernels for water and the prescribed motion of wall particles.
+"""Kick-drift-kick leapfrog kernels for water, the XSPH velocity smoothing, and the prescribed motion of walls.
 
 Why kick-drift-kick: it is second order and time-reversible for the conservative forces, needs one force
 evaluation per step (a predictor-corrector needs two), and is the integrator of the large SPH codes
@@ -7,9 +7,19 @@ evaluated with the velocity and density predicted to the end of the step, v^n+1/
 and Springel (2010) do, which keeps the scheme second order for them too. One step:
 
     kick:    v^{n+1/2} = v^n + dt/2 a^n,           rho^{n+1/2} = rho^n + dt/2 drho^n
-    drift:   x^{n+1}   = x^n + dt (v^{n+1/2} + eps xsph^n)
-    predict: v*        = v^{n+1/2} + dt/2 a^n,     rho* likewise; then evaluate a^{n+1}, drho^{n+1}
+    drift:   x^{n+1}   = x^n + dt v^{n+1/2}        ('position' XSPH: + dt eps xsph^n)
+    predict: v*        = v^{n+1/2} + dt/2 a^n,     rho* likewise; then evaluate a^{n+1}, drho^{n+1}, xsph^{n+1}
     kick:    v^{n+1}   = v^{n+1/2} + dt/2 a^{n+1}, rho^{n+1} likewise
+    smooth:  v^{n+1}  += eps xsph^{n+1}             ('velocity' XSPH, the paper's (13))
+
+Why the velocity smoothing comes last: the paper's (13) updates the velocity from the forces, then replaces
+it by its smoothed value, then moves the particle with that; at the end of step n it is exactly the
+velocity the drift of step n+1 uses (through the first kick), and it is what the step's outputs and
+checkpoint see. The sum xsph^{n+1} is taken in the one force evaluation, at x^{n+1} with the predicted v*;
+it differs from the sum over v^{n+1} by dt/2 (a^{n+1} - a^n), second order, and a second pass over the
+neighbours to remove that would double the cost of pass 1. Among water particles the pair term
+m_j/rho_ij (v_j - v_i) W_ij is antisymmetric, so the smoothing conserves momentum exactly whatever
+velocity the sum was taken with; near a wall the ghosts' mirrored velocities make it a wall friction.
 """
 import numba
 
@@ -32,7 +42,8 @@ def kick(n, kind, vx, vy, rho, ax, ay, drho, half_dt, vx_out, vy_out, rho_out):
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def drift(n, kind, x, y, vx, vy, xsph_x, xsph_y, eps, dt):
-    """Water moves with its XSPH velocity v + eps xsph (13)-(14); wall particles with their own velocity."""
+    """Water moves with v + eps xsph (Monaghan's XSPH; eps = 0 for the velocity smoothing); walls with their own
+    velocity."""
     for i in numba.prange(n):
         if kind[i] == FLUID:
             x[i] += dt * (vx[i] + eps * xsph_x[i])
@@ -40,3 +51,12 @@ def drift(n, kind, x, y, vx, vy, xsph_x, xsph_y, eps, dt):
         elif kind[i] == WALL:
             x[i] += dt * vx[i]
             y[i] += dt * vy[i]
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def smooth_velocity(n, kind, vx, vy, xsph_x, xsph_y, eps):
+    """v <- v + eps xsph for water, the paper's XSPH (13) as a velocity smoothing."""
+    for i in numba.prange(n):
+        if kind[i] == FLUID:
+            vx[i] += eps * xsph_x[i]
+            vy[i] += eps * xsph_y[i]

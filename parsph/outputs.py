@@ -320,7 +320,7 @@ class RunRecord(Plugin):
 
     def write_record(self, sim, status, collective=True):
         """Rewrite run.json; `collective` False after a failure on some rank, when a reduction could hang."""
-        lost = int(sim.domain.sum([sim.n_lost])[0]) if collective else None
+        lost, evaluations = sim.domain.sum([sim.n_lost, sim.particle_evaluations]) if collective else (None, None)
         if sim.domain.rank != 0:
             return
         import numba
@@ -332,11 +332,14 @@ class RunRecord(Plugin):
                         "tait_B": sim.b_eos, "repulsion_strength_D": sim.case.repulsion_strength,
                         "max_speed_bound": sim.case.max_speed},
             "time": sim.time, "steps": sim.step_count, "force_evaluations": sim.evaluations,
+            "xsph": xsph_record(sim),
             "particles": {"water_initial": sim.n_water_initial,
-                          "wall_virtual_initial": sim.n_particles_initial - sim.n_water_initial, "water_lost": lost},
+                          "wall_virtual_initial": sim.n_particles_initial - sim.n_water_initial,
+                          "water_lost": None if lost is None else int(lost)},
             "wall_seconds_stepping": sim.wall_seconds,
             "wall_seconds_total": wallclock.perf_counter() - self.started,
-            "particle_steps_per_second": sim.particle_evaluations / sim.wall_seconds if sim.wall_seconds else None,
+            # all ranks' particles (owned, halo and ghosts) per second of stepping
+            "particle_steps_per_second": evaluations / sim.wall_seconds if sim.wall_seconds and collective else None,
             **self.extra,
         }
         for plugin in sim.plugins:
@@ -347,6 +350,22 @@ class RunRecord(Plugin):
 
     def finalise(self, sim, status):
         self.write_record(sim, status, collective=status in ("completed", "blown up", "interrupted"))
+
+
+def xsph_record(sim):
+    """The XSPH form, its rule and the eps the steps applied, for run.json."""
+    s = sim.case.sph
+    low, high = sim.xsph_eps_range
+    record = {"form": s.xsph, "rule": s.xsph_rule, "eps_given": s.xsph_eps,
+              "eps_applied_per_step": [low, high] if low <= high else None}
+    if s.xsph == "velocity" and s.xsph_rule == "scaled":
+        record.update(reference_h=s.xsph_reference_h, reference_dt=s.xsph_reference_dt,
+                      rule_text="eps = eps_given (dt / reference_dt) (reference_h / h)^2, each step's dt: the "
+                                "velocity smoothing's diffusivity eps h^2 / dt held at the reference's",
+                      eps_h2_over_dt=s.xsph_eps * s.xsph_reference_h ** 2 / s.xsph_reference_dt)
+    elif s.xsph == "velocity" and sim.case.fixed_dt is not None:
+        record["eps_h2_over_dt"] = s.xsph_eps * sim.h ** 2 / sim.case.fixed_dt
+    return record
 
 
 class Progress(Plugin):

@@ -11,7 +11,7 @@ import numpy as np
 from . import geometry, hdf5io
 from .domain import Domain
 from .formulas import sound_speed, tait_coefficient, tait_density, tait_pressure
-from .integrator import drift, kick
+from .integrator import drift, kick, smooth_velocity
 from .interactions import kernel_sums, particle_factors, pass_one, pass_two
 from .neighbours import CellGrid
 from .particles import FIELDS, FLUID, GHOST, WALL, ParticleSet
@@ -86,6 +86,7 @@ class Simulation:
         self.step_count = 0
         self.last_dt = 0.0
         self.dt_bound, self.dt_bound_step = math.inf, None
+        self.xsph_eps_range = (math.inf, -math.inf)  # smallest and largest eps a step of this run applied
         self.n_lost = 0
         self.evaluations = 0
         self.particle_evaluations = 0
@@ -111,6 +112,11 @@ class Simulation:
         case = self.case
         dx = case.sph.spacing
         n_water = len(geo.water_x)
+        if case.sph.initial_jitter:
+            # every rank draws the same numbers, so every rank builds the same initial set
+            jitter = np.random.default_rng(case.sph.jitter_seed).uniform(-1.0, 1.0, (2, n_water))
+            geo.water_x = geo.water_x + case.sph.initial_jitter * dx * jitter[0]
+            geo.water_y = geo.water_y + case.sph.initial_jitter * dx * jitter[1]
         if case.sph.initial_pressure == "hydrostatic":
             pressure = self.rho0 * case.fluid.gravity * (geo.surface_height - geo.water_y)
         else:
@@ -334,15 +340,20 @@ class Simulation:
         vx_half = self.buffer("vx_half", n)
         vy_half = self.buffer("vy_half", n)
         rho_half = self.buffer("rho_half", n)
+        smoothing = self.case.sph.xsph == "velocity"
+        eps = self.case.xsph_eps_applied(dt)
         with self.phase("integration"):
             kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
-            drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, self.case.sph.xsph_eps, dt)
+            drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, 0.0 if smoothing else eps, dt)
             kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
         self.time += dt
         self.walls.move_to(self.time)
         self.evaluate()
         with self.phase("integration"):
             kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
+            if smoothing:
+                smooth_velocity(n, P.kind, P.vx, P.vy, P.xsph_x, P.xsph_y, eps)
+        self.xsph_eps_range = (min(self.xsph_eps_range[0], eps), max(self.xsph_eps_range[1], eps))
         self.step_count += 1
         with self.phase("reductions"):
             self.check_health()

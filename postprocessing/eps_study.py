@@ -1,53 +1,269 @@
-"""The paper's XSPH study: compare runs that differ in eps (impact time, speed before impact, drag, overtopping).
+"""The paper's XSPH study: compare runs that differ in eps, spacing or round-off (impact, speed, drag, lift, disorder).
 
-Usage: python postprocessing/eps_study.py RUN_DIR [RUN_DIR ...] [--out eps_study.png]
-Reads only each run's forces.csv, diagnostics.csv and run.json; prints one row per run and overlays the
-forces (postprocessing/plot_forces.py).
+Usage:
+  python postprocessing/eps_study.py table RUN_DIR [RUN_DIR ...] [--markdown] [--json OUT]
+  python postprocessing/eps_study.py forces RUN_DIR [RUN_DIR ...] --out PNG      (the paper's Figs. 9 and 10)
+  python postprocessing/eps_study.py snapshots RUN_DIR [RUN_DIR ...] --out PNG [--time 1.6]   (Figs. 5-7)
+  python postprocessing/eps_study.py convergence --literal RUN_DIR ... --scaled RUN_DIR ... --out PNG
+
+Reads each run's forces.csv, diagnostics.csv and run.json, and for the disorder and the snapshots its particle
+file nearest the asked time. The measures, per run (README, "The eps study"):
+- impact: the bore's arrival, first |Fx| above 0.5 N/m (plot_forces.IMPACT_FORCE);
+- speed before impact: the largest water speed in diagnostics.csv over the 0.2 s before the impact;
+- drag peak: the largest 0.1 s centred average of Fx; mean drag: the mean of that average over the second
+  after impact (the paper's "drag overall");
+- lift: the largest and smallest 0.1 s average of Fy and when;
+- overtopping: the first time water stands above the girder's top within its width, and the most water there
+  at once (kg per metre of span);
+- disorder: the coefficient of variation (standard deviation / mean) of the nearest-neighbour distance of the
+  water within 0.15 m of the girder, at --disorder-time (0 on a lattice; about 0.5 for random positions).
 """
 import argparse
 import json
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 
-from plot_forces import centred_average, impact_time, plot
+from plot_forces import IMPACT_FORCE, centred_average, impact_time
 
-WINDOW = 1.0  # s after impact over which the mean drag is taken
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+AFTER_IMPACT = 1.0  # s after impact over which the mean drag is taken
+BEFORE_IMPACT = 0.2  # s before impact over which the peak speed is taken
+DISORDER_REACH = 0.15  # m around the girder whose water the disorder measure takes
+DISORDER_TIME = 1.6  # s, the paper's snapshot time
 
 
-def summarise(run_dir):
+def read_run(run_dir):
     run_dir = Path(run_dir)
+    record = json.loads((run_dir / "run.json").read_text())
     forces = np.genfromtxt(run_dir / "forces.csv", delimiter=",", names=True)
     diag = np.genfromtxt(run_dir / "diagnostics.csv", delimiter=",", names=True)
-    case = json.loads((run_dir / "run.json").read_text())["case"]
-    t, fx = forces["t_s"], forces["Fx_Nm"]
-    impact = impact_time(t, fx)  # the bore's arrival as plot_forces marks it: first |Fx| above 0.5 N/m
+    return record, forces, diag
+
+
+def nearest_particle_file(run_dir, time):
+    """(time, path) of the run's particle file nearest `time`, or None."""
+    import h5py
+    best = None
+    for path in sorted((Path(run_dir) / "particles").glob("particles_*.h5")):
+        with h5py.File(path, "r") as f:
+            t = float(f.attrs["time"])
+        if best is None or abs(t - time) < abs(best[0] - time):
+            best = (t, path)
+    return best
+
+
+def nearest_neighbour_distances(x, y):
+    """Distance from each point to its nearest other point (brute force in blocks: a few thousand points)."""
+    points = np.column_stack([x, y])
+    nearest = np.empty(len(points))
+    for start in range(0, len(points), 512):
+        block = points[start:start + 512]
+        d2 = ((block[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)
+        d2[np.arange(len(block)), start + np.arange(len(block))] = np.inf
+        nearest[start:start + 512] = np.sqrt(d2.min(axis=1))
+    return nearest
+
+
+def disorder(run_dir, case, time=DISORDER_TIME):
+    """(time of the file, coefficient of variation of nearest-neighbour distances near the girder, count)."""
+    import h5py
+    found = nearest_particle_file(run_dir, time)
+    if found is None:
+        return float("nan"), float("nan"), 0
+    g = case["geometry"]
+    with h5py.File(found[1], "r") as f:
+        water = f["kind"][...] == 0
+        x, y = f["x"][...][water], f["y"][...][water]
+    near = ((x > g["girder_x"] - DISORDER_REACH) & (x < g["girder_x"] + g["girder_width"] + DISORDER_REACH)
+            & (y < g["girder_bottom"] + g["girder_depth"] + DISORDER_REACH))
+    if np.count_nonzero(near) < 10:
+        return found[0], float("nan"), int(np.count_nonzero(near))
+    d = nearest_neighbour_distances(x[near], y[near])
+    return found[0], float(d.std() / d.mean()), int(np.count_nonzero(near))
+
+
+def summarise(run_dir, disorder_time=DISORDER_TIME):
+    """The study's measures of one run (module docstring), with what the run applied."""
+    record, forces, diag = read_run(run_dir)
+    case = record["case"]
+    g = case["geometry"]
+    t, fx, fy = forces["t_s"], forces["Fx_Nm"], forces["Fy_Nm"]
+    drag, lift = centred_average(t, fx, 0.1), centred_average(t, fy, 0.1)
+    impact = impact_time(t, fx, IMPACT_FORCE)
     impact = float("nan") if impact is None else impact
-    before = (diag["t"] >= impact - 0.2) & (diag["t"] <= impact)
-    during = (t >= impact) & (t <= impact + WINDOW)
+    before = (diag["t"] >= impact - BEFORE_IMPACT) & (diag["t"] <= impact)
+    after = (t >= impact) & (t <= impact + AFTER_IMPACT)
     over = np.flatnonzero(diag["n_over_girder"] > 0)
-    average = centred_average(t, fx, 0.1)
-    return {"run": run_dir.name, "eps": case["sph"]["xsph_eps"], "impact_s": impact,
-            "speed_before_impact": float(diag["max_speed"][before].max()) if before.any() else float("nan"),
-            "mean_drag": float(fx[during].mean()) if during.any() else float("nan"),
-            "peak_drag_avg": float(average.max()), "peak_drag_avg_t": float(t[np.argmax(average)]),
-            "overtops_at": float(diag["t"][over[0]]) if len(over) else float("nan"),
-            "max_over_girder": int(diag["n_over_girder"].max())}
+    particle_mass = case["fluid"]["rho0"] * case["sph"]["spacing"] ** 2
+    xsph = record.get("xsph", {})
+    applied = xsph.get("eps_applied_per_step")
+    disorder_at, disorder_cv, disorder_n = disorder(run_dir, case, disorder_time)
+    return {
+        "run": Path(run_dir).name, "spacing_mm": case["sph"]["spacing"] * 1e3, "dt": case["time"]["dt"],
+        "ranks": record["ranks"], "eps_given": case["sph"]["xsph_eps"], "xsph": case["sph"].get("xsph", "position"),
+        "rule": case["sph"].get("xsph_rule", "literal"), "eps_applied": applied[1] if applied else float("nan"),
+        "jitter": case["sph"].get("initial_jitter", 0.0), "status": record["status"], "end_time": float(t[-1]),
+        "impact_s": impact,
+        "speed_before_impact": float(diag["max_speed"][before].max()) if before.any() else float("nan"),
+        "drag_peak": float(drag.max()), "drag_peak_t": float(t[np.argmax(drag)]),
+        "mean_drag": float(drag[after].mean()) if after.any() and t[-1] >= impact + AFTER_IMPACT else float("nan"),
+        "lift_max": float(lift.max()), "lift_max_t": float(t[np.argmax(lift)]),
+        "lift_min": float(lift.min()), "lift_min_t": float(t[np.argmin(lift)]),
+        "overtops_at": float(diag["t"][over[0]]) if len(over) else float("nan"),
+        "over_girder_kg_per_m": float(diag["n_over_girder"].max() * particle_mass),
+        "disorder_t": disorder_at, "disorder_cv": disorder_cv, "disorder_n": disorder_n,
+    }
 
 
-def main():
+COLUMNS = (("run", "run", "{}"), ("dx [mm]", "spacing_mm", "{:g}"), ("dt [s]", "dt", "{:g}"),
+           ("eps applied", "eps_applied", "{:.4g}"), ("ranks", "ranks", "{}"), ("to t [s]", "end_time", "{:.2f}"),
+           ("impact [s]", "impact_s", "{:.3f}"), ("max speed 0.2 s before [m/s]", "speed_before_impact", "{:.2f}"),
+           ("drag peak (0.1 s) [N/m]", "drag_peak", "{:.1f}"), ("at [s]", "drag_peak_t", "{:.2f}"),
+           ("mean drag, 1 s after impact [N/m]", "mean_drag", "{:.1f}"),
+           ("lift max (0.1 s) [N/m]", "lift_max", "{:.1f}"), ("at [s]", "lift_max_t", "{:.2f}"),
+           ("lift min [N/m]", "lift_min", "{:.1f}"), ("at [s]", "lift_min_t", "{:.2f}"),
+           ("overtops at [s]", "overtops_at", "{:.3f}"), ("most water over girder [kg/m]", "over_girder_kg_per_m",
+                                                          "{:.2f}"),
+           ("disorder (CV of NN distance)", "disorder_cv", "{:.3f}"))
+
+
+def print_table(rows, markdown):
+    cells = [[fmt.format(r[key]) for _, key, fmt in COLUMNS] for r in rows]
+    heads = [head for head, _, _ in COLUMNS]
+    if markdown:
+        print("| " + " | ".join(heads) + " |")
+        print("|" + "---|" * len(heads))
+        for row in cells:
+            print("| " + " | ".join(row) + " |")
+        return
+    widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+    print("  ".join(h.rjust(w) for h, w in zip(heads, widths)))
+    for row in cells:
+        print("  ".join(c.rjust(w) for c, w in zip(row, widths)))
+
+
+def label(run_dir):
+    record = json.loads((Path(run_dir) / "run.json").read_text())
+    s = record["case"]["sph"]
+    applied = (record.get("xsph") or {}).get("eps_applied_per_step")
+    eps = f"eps = {s['xsph_eps']:g}" + (f" (applied {applied[1]:.3g})" if applied and applied[1] != s["xsph_eps"] else "")
+    return f"{Path(run_dir).name}: {eps}, dx = {s['spacing'] * 1e3:g} mm"
+
+
+def plot_forces(run_dirs, out):
+    """Drag (top, the paper's Fig. 9) and lift (bottom, Fig. 10), 0.1 s centred averages of every run."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for run_dir in run_dirs:
+        _, forces, _ = read_run(run_dir)
+        t = forces["t_s"]
+        for ax, column in zip(axes, ("Fx_Nm", "Fy_Nm")):
+            ax.plot(t, centred_average(t, forces[column], 0.1), lw=1.3, label=label(run_dir))
+    axes[0].set_ylabel("drag Fx, 0.1 s average [N/m]")
+    axes[1].set_ylabel("lift Fy, 0.1 s average [N/m]")
+    axes[1].set_xlabel("t [s] after the gate starts to lift")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[0].set_title("Forces on the girder per metre of span (the paper's Figs. 9 and 10)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out
+
+
+def plot_snapshots(run_dirs, out, time=DISORDER_TIME, vmax=None):
+    """The water around the girder coloured by speed at `time`, one panel per run on one colour scale."""
+    from snapshots import read_snapshot, zoom_bounds
+    snaps = []
+    for run_dir in run_dirs:
+        found = nearest_particle_file(run_dir, time)
+        if found is None:
+            raise FileNotFoundError(f"{run_dir}: no particle files")
+        snaps.append((run_dir, read_snapshot(found[1])))
+    top = vmax or max(float(s["speed"].max()) for _, s in snaps)
+    fig, axes = plt.subplots(len(snaps), 1, figsize=(9, 2.6 * len(snaps)), squeeze=False)
+    for ax, (run_dir, snap) in zip(axes[:, 0], snaps):
+        x0, x1, y0, y1 = zoom_bounds(snap["case"])
+        inside = (snap["x"] > x0) & (snap["x"] < x1) & (snap["y"] < y1)
+        size = (72.0 * 9 / (x1 - x0) * snap["case"]["sph"]["spacing"]) ** 2 * 0.8
+        image = ax.scatter(snap["x"][inside], snap["y"][inside], c=snap["speed"][inside], s=size, cmap="jet",
+                           vmin=0.0, vmax=top, linewidths=0)
+        for start, end in zip(snap["start"], snap["end"]):
+            ax.plot([start[0], end[0]], [start[1], end[1]], color="black", lw=1.2)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        ax.set_title(f"{label(run_dir)}, t = {snap['time']:.3f} s", fontsize=9)
+        fig.colorbar(image, ax=ax, label="speed [m/s]", fraction=0.03)
+    axes[-1, 0].set_xlabel("x [m]")
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out
+
+
+def plot_convergence(literal, scaled, out):
+    """Drag peak, mean drag and impact time against spacing, for the literal and the scaled eps."""
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    for runs, name, marker in ((literal, "paper's eps and dt = 1e-5 s at every spacing", "o-"),
+                               (scaled, "eps h^2/dt held at the paper's (scaled)", "s-")):
+        rows = sorted((summarise(r) for r in runs), key=lambda r: r["spacing_mm"])
+        dx = [r["spacing_mm"] for r in rows]
+        for ax, key in zip(axes, ("drag_peak", "mean_drag", "impact_s")):
+            ax.plot(dx, [r[key] for r in rows], marker, label=name)
+    for ax, title in zip(axes, ("drag peak, 0.1 s average [N/m]", "mean drag over 1 s after impact [N/m]",
+                                "impact time [s]")):
+        ax.set_xscale("log")
+        ax.set_xticks([2.5, 5, 10])
+        ax.set_xticklabels(["2.5", "5", "10"])
+        ax.set_xlabel("particle spacing [mm]")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Condition I (eps = 0.010 at 2.5 mm): convergence of the girder loads", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out
+
+
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+")
-    parser.add_argument("--out", default="eps_study.png")
-    args = parser.parse_args()
-    rows = [summarise(r) for r in args.runs]
-    print(f"{'run':24s} {'eps':>6s} {'impact [s]':>10s} {'max speed 0.2 s before [m/s]':>28s} "
-          f"{'mean drag over 1 s [N/m]':>24s} {'peak 0.1 s drag [N/m] at [s]':>28s} {'overtops at [s]':>15s}")
-    for r in rows:
-        print(f"{r['run']:24s} {r['eps']:6.3f} {r['impact_s']:10.3f} {r['speed_before_impact']:28.3f} "
-              f"{r['mean_drag']:24.2f} {r['peak_drag_avg']:18.2f} at {r['peak_drag_avg_t']:5.2f} "
-              f"{r['overtops_at']:15.3f}")
-    print(plot(args.runs, args.out))
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("table", help="the measures of each run")
+    p.add_argument("runs", nargs="+")
+    p.add_argument("--markdown", action="store_true")
+    p.add_argument("--json", help="also write the rows to this JSON file")
+    p.add_argument("--disorder-time", type=float, default=DISORDER_TIME)
+    p = sub.add_parser("forces", help="0.1 s averaged drag and lift of the runs on one figure")
+    p.add_argument("runs", nargs="+")
+    p.add_argument("--out", required=True)
+    p = sub.add_parser("snapshots", help="the flow around the girder at one time, a panel per run")
+    p.add_argument("runs", nargs="+")
+    p.add_argument("--out", required=True)
+    p.add_argument("--time", type=float, default=DISORDER_TIME)
+    p.add_argument("--vmax", type=float, default=None, help="top of the speed colour scale [m/s]")
+    p = sub.add_parser("convergence", help="girder loads against spacing")
+    p.add_argument("--literal", nargs="+", required=True)
+    p.add_argument("--scaled", nargs="+", required=True)
+    p.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    if args.command == "table":
+        rows = [summarise(r, args.disorder_time) for r in args.runs]
+        print_table(rows, args.markdown)
+        if args.json:
+            Path(args.json).write_text(json.dumps(rows, indent=1))
+    elif args.command == "forces":
+        print(plot_forces(args.runs, args.out))
+    elif args.command == "snapshots":
+        print(plot_snapshots(args.runs, args.out, args.time, args.vmax))
+    else:
+        print(plot_convergence(args.literal, args.scaled, args.out))
 
 
 if __name__ == "__main__":
