@@ -55,6 +55,9 @@ def write_particles(path, comm, mode, fields, attrs, groups=None):
     counts = rank_counts(comm, n_local)
     attrs = {**attrs, "rank_counts": counts}
     if mode == "mpio":
+        # parallel HDF5 needs every rank to write the same metadata; rank values that differ in the last bit, or
+        # a JSON text one character longer on one rank, left both ranks spinning in H5Fclose
+        attrs, groups = comm.bcast((attrs, groups), root=0)
         start = int(counts[: comm.Get_rank()].sum())
         with h5py.File(tmp, "w", driver="mpio", comm=comm) as f:
             for name, rows in fields.items():

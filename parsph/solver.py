@@ -150,13 +150,15 @@ class Simulation:
         drive the next step's first kick, so they are stored rather than recomputed.
         """
         P = self.particles
-        removed, removed_gids, lost = self.domain.sum([self.n_removed, self.removed_gid_sum, self.n_lost])
+        removed, removed_gids, lost, particle_evaluations = self.domain.sum(
+            [self.n_removed, self.removed_gid_sum, self.n_lost, self.particle_evaluations])
+        # one value for all ranks: the slowest rank's stepping time
+        wall_seconds = self.domain.max_all([self.wall_seconds])[0]
         attrs = hdf5io.file_attributes(
             self, cuts=self.domain.cuts, must_migrate=self.must_migrate, n_lost=lost, n_removed=removed,
             removed_gid_sum=removed_gids, n_water_initial=self.n_water_initial,
             n_particles_initial=self.n_particles_initial, gid_checksum_initial=self.gid_checksum_initial,
-            evaluations=self.evaluations, particle_evaluations=self.particle_evaluations,
-            wall_seconds=self.wall_seconds, last_dt=self.last_dt, plugins=json.dumps(plugin_states), hdf5_mode=mode)
+            evaluations=self.evaluations, particle_evaluations=int(particle_evaluations), wall_seconds=wall_seconds, last_dt=self.last_dt, plugins=json.dumps(plugin_states), hdf5_mode=mode)
         hdf5io.write_particles(path, self.domain.comm, mode, {name: P.owned(name) for name in FIELDS}, attrs)
 
     def _restore(self, path):
@@ -177,7 +179,7 @@ class Simulation:
         self.time = float(attrs["time"])
         self.walls.move_to(self.time)
         self.step_count = int(attrs["step"])
-        for name in ("evaluations", "particle_evaluations", "n_water_initial", "n_particles_initial"):
+        for name in ("evaluations", "n_water_initial", "n_particles_initial"):
             setattr(self, name, int(attrs[name]))
         self.wall_seconds = float(attrs["wall_seconds"])
         self.last_dt = float(attrs["last_dt"])
@@ -187,6 +189,7 @@ class Simulation:
         self.n_lost = int(attrs["n_lost"]) if first else 0
         self.n_removed = int(attrs["n_removed"]) if first else 0
         self.removed_gid_sum = float(attrs["removed_gid_sum"]) if first else 0.0
+        self.particle_evaluations = int(attrs["particle_evaluations"]) if first else 0
         if same_ranks:
             self.domain.cuts[:] = attrs["cuts"]
             self.must_migrate = bool(attrs["must_migrate"])

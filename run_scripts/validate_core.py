@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-VALIDATION = HERE.parents[1] / "shared" / "validation"
+VALIDATION = HERE.parent / "docs" / "validation" / "data"
 G = 9.81
 A = 0.05715
 

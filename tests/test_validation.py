@@ -1,6 +1,6 @@
 """Physics against references: hydrostatic tank, and the Martin & Moyce (1952) dam break with Ritter's bound.
 
-Reference data: ../shared/validation (Martin & Moyce Table 2 front).
+Reference data: docs/validation/data (Martin & Moyce Table 2 front).
 """
 import math
 from pathlib import Path
@@ -13,7 +13,7 @@ from parsph.solver import Simulation
 
 from helpers import MARTIN_MOYCE_A, martin_moyce_case, tank_case
 
-VALIDATION = Path(__file__).resolve().parents[2] / "shared" / "validation"
+VALIDATION = Path(__file__).resolve().parents[1] / "docs" / "validation" / "data"
 G = 9.81
 
 
