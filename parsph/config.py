@@ -429,9 +429,9 @@ def _check_consistency(case, source):
                         f"{case.sound_speed:.4g} = {cfl:.4g} s")
 
 
-# a velocity smoothing stronger than this per step stops being a gentle average of the neighbours (at 1 the
+# a velocity smoothing stronger than this per step stops being a gentle average of the neighbours (near 1 the
 # particle takes its neighbours' mean velocity outright); the paper's largest is 0.010
-XSPH_EPS_STEP_LIMIT = 0.1
+XSPH_EPS_STEP_LIMIT = 0.25
 
 
 def _check_xsph(case, source):

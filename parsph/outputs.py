@@ -352,6 +352,11 @@ class RunRecord(Plugin):
         self.write_record(sim, status, collective=status in ("completed", "blown up", "interrupted"))
 
 
+# sum_j V_j W_ij (v_j - v_i) -> (1/2) (int x^2 W dA) laplacian(v) = 0.158 h^2 laplacian(v) for the 2-D cubic spline, so
+# a velocity smoothing of eps per step is a kinematic viscosity 0.158 eps h^2 / dt
+XSPH_VISCOSITY_FACTOR = 0.158163
+
+
 def xsph_record(sim):
     """The XSPH form, its rule and the eps the steps applied, for run.json."""
     s = sim.case.sph
@@ -365,6 +370,8 @@ def xsph_record(sim):
                       eps_h2_over_dt=s.xsph_eps * s.xsph_reference_h ** 2 / s.xsph_reference_dt)
     elif s.xsph == "velocity" and sim.case.fixed_dt is not None:
         record["eps_h2_over_dt"] = s.xsph_eps * sim.h ** 2 / sim.case.fixed_dt
+    if "eps_h2_over_dt" in record:
+        record["kinematic_viscosity_m2_per_s"] = XSPH_VISCOSITY_FACTOR * record["eps_h2_over_dt"]
     return record
 
 

@@ -2,7 +2,8 @@
 
 Usage:
   python postprocessing/eps_study.py table RUN_DIR [RUN_DIR ...] [--markdown] [--json OUT]
-  python postprocessing/eps_study.py forces RUN_DIR [RUN_DIR ...] --out PNG      (the paper's Figs. 9 and 10)
+  python postprocessing/eps_study.py forces RUN_DIR [RUN_DIR ...] --out PREFIX   (PREFIX_drag.png, PREFIX_lift.png:
+                                                                            the paper's Figs. 9 and 10)
   python postprocessing/eps_study.py snapshots RUN_DIR [RUN_DIR ...] --out PNG [--time 1.6]   (Figs. 5-7)
   python postprocessing/eps_study.py convergence --literal RUN_DIR ... --scaled RUN_DIR ... --out PNG
 
@@ -154,26 +155,27 @@ def label(run_dir):
     return f"{Path(run_dir).name}: {eps}, dx = {s['spacing'] * 1e3:g} mm"
 
 
-def plot_forces(run_dirs, out):
-    """Drag (top, the paper's Fig. 9) and lift (bottom, Fig. 10), 0.1 s centred averages of every run."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
-    for run_dir in run_dirs:
-        _, forces, _ = read_run(run_dir)
-        t = forces["t_s"]
-        for ax, column in zip(axes, ("Fx_Nm", "Fy_Nm")):
+def plot_forces(run_dirs, prefix):
+    """PREFIX_drag.png (the paper's Fig. 9) and PREFIX_lift.png (Fig. 10): 0.1 s centred averages of every run."""
+    outs = []
+    for column, name, figure in (("Fx_Nm", "drag", "Fig. 9"), ("Fy_Nm", "lift", "Fig. 10")):
+        fig, ax = plt.subplots(figsize=(9, 4.2))
+        for run_dir in run_dirs:
+            _, forces, _ = read_run(run_dir)
+            t = forces["t_s"]
             ax.plot(t, centred_average(t, forces[column], 0.1), lw=1.3, label=label(run_dir))
-    axes[0].set_ylabel("drag Fx, 0.1 s average [N/m]")
-    axes[1].set_ylabel("lift Fy, 0.1 s average [N/m]")
-    axes[1].set_xlabel("t [s] after the gate starts to lift")
-    for ax in axes:
+        ax.set_ylabel(f"{name} {'Fx' if name == 'drag' else 'Fy'}, 0.1 s average [N/m]")
+        ax.set_xlabel("t [s] after the gate starts to lift")
         ax.grid(alpha=0.3)
         ax.axhline(0.0, color="black", lw=0.5)
         ax.legend(fontsize=7, loc="upper left")
-    axes[0].set_title("Forces on the girder per metre of span (the paper's Figs. 9 and 10)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=130)
-    plt.close(fig)
-    return out
+        ax.set_title(f"{name.capitalize()} on the girder per metre of span (the paper's {figure})", fontsize=10)
+        fig.tight_layout()
+        out = f"{prefix}_{name}.png"
+        fig.savefig(out, dpi=130)
+        plt.close(fig)
+        outs.append(out)
+    return outs
 
 
 def plot_snapshots(run_dirs, out, time=DISORDER_TIME, vmax=None):
@@ -186,11 +188,13 @@ def plot_snapshots(run_dirs, out, time=DISORDER_TIME, vmax=None):
             raise FileNotFoundError(f"{run_dir}: no particle files")
         snaps.append((run_dir, read_snapshot(found[1])))
     top = vmax or max(float(s["speed"].max()) for _, s in snaps)
-    fig, axes = plt.subplots(len(snaps), 1, figsize=(9, 2.6 * len(snaps)), squeeze=False)
+    x0, x1, y0, y1 = zoom_bounds(snaps[0][1]["case"])
+    fig, axes = plt.subplots(len(snaps), 1, figsize=(10, len(snaps) * (8.5 * (y1 - y0) / (x1 - x0) + 0.8)),
+                             squeeze=False)
     for ax, (run_dir, snap) in zip(axes[:, 0], snaps):
         x0, x1, y0, y1 = zoom_bounds(snap["case"])
         inside = (snap["x"] > x0) & (snap["x"] < x1) & (snap["y"] < y1)
-        size = (72.0 * 9 / (x1 - x0) * snap["case"]["sph"]["spacing"]) ** 2 * 0.8
+        size = (72.0 * 8.5 / (x1 - x0) * snap["case"]["sph"]["spacing"]) ** 2 * 0.8
         image = ax.scatter(snap["x"][inside], snap["y"][inside], c=snap["speed"][inside], s=size, cmap="jet",
                            vmin=0.0, vmax=top, linewidths=0)
         for start, end in zip(snap["start"], snap["end"]):
@@ -199,7 +203,7 @@ def plot_snapshots(run_dirs, out, time=DISORDER_TIME, vmax=None):
         ax.set_ylim(y0, y1)
         ax.set_aspect("equal")
         ax.set_title(f"{label(run_dir)}, t = {snap['time']:.3f} s", fontsize=9)
-        fig.colorbar(image, ax=ax, label="speed [m/s]", fraction=0.03)
+        fig.colorbar(image, ax=ax, label="speed [m/s]", fraction=0.025, pad=0.01)
     axes[-1, 0].set_xlabel("x [m]")
     fig.tight_layout()
     fig.savefig(out, dpi=130)
@@ -240,9 +244,9 @@ def main(argv=None):
     p.add_argument("--markdown", action="store_true")
     p.add_argument("--json", help="also write the rows to this JSON file")
     p.add_argument("--disorder-time", type=float, default=DISORDER_TIME)
-    p = sub.add_parser("forces", help="0.1 s averaged drag and lift of the runs on one figure")
+    p = sub.add_parser("forces", help="0.1 s averaged drag of the runs on one figure, their lift on another")
     p.add_argument("runs", nargs="+")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="file name prefix")
     p = sub.add_parser("snapshots", help="the flow around the girder at one time, a panel per run")
     p.add_argument("runs", nargs="+")
     p.add_argument("--out", required=True)
@@ -259,7 +263,7 @@ def main(argv=None):
         if args.json:
             Path(args.json).write_text(json.dumps(rows, indent=1))
     elif args.command == "forces":
-        print(plot_forces(args.runs, args.out))
+        print(*plot_forces(args.runs, args.out))
     elif args.command == "snapshots":
         print(plot_snapshots(args.runs, args.out, args.time, args.vmax))
     else:

@@ -1,7 +1,8 @@
-"""Validation of the core solver at finer resolution than CI: hydrostatic tank and Martin & Moyce dam break.
+"""Validation of the core solver at finer resolution than CI: hydrostatic tank, buoyancy of a girder, Martin & Moyce.
 
-Runs each case through the Python API, prints the error figures and writes validation_*.png beside
-`--out`. Usage: python run_scripts/validate_core.py [--out DIR] [--columns 20 40 80]
+Runs each case through the Python API, prints the error figures and writes validation_*.png into `--out`.
+Usage: python run_scripts/validate_core.py [--out DIR] [--columns 20 40 80] [--xsph velocity|position]
+(`--xsph` sets [sph] xsph for every case: the paper's velocity smoothing, the default, or Monaghan's form.)
 """
 import argparse
 import math
@@ -34,9 +35,9 @@ class FrontRecorder(Plugin):
         self.rows.append((sim.time, sim.global_diagnostics()["front_x"]))
 
 
-def hydrostatic(layout, spacing):
+def hydrostatic(layout, spacing, xsph):
     case = load_case(HERE / "hydrostatic_tank.toml", [f'sph.wall_layout="{layout}"', f"sph.spacing={spacing}",
-                                                      "output.progress=false"])
+                                                      f'sph.xsph="{xsph}"', "output.progress=false"])
     sim = Simulation(case, MPI.COMM_SELF)
     sim.run()
     surface = case.geometry.water_height + (0.5 * spacing if layout == "paper" else 0.0)
@@ -48,9 +49,28 @@ def hydrostatic(layout, spacing):
     return y, p, exact, -fy / weight
 
 
-def dam_break(columns, h_over_dx, layout):
+def buoyancy(layout, water_height, xsph):
+    """Mean (Fx, Fy) over 0.4-0.6 s on a 0.10 x 0.03 m girder, underside 0.05 m up, in still water, dx = 5 mm."""
+    case = load_case(HERE / "hydrostatic_tank.toml", [
+        "geometry.length=0.3", "geometry.wall_height=0.2", "geometry.water_length=0.3",
+        f"geometry.water_height={water_height}", "geometry.girder=true", "geometry.girder_x=0.1",
+        "geometry.girder_width=0.1", "geometry.girder_depth=0.03", "geometry.girder_bottom=0.05",
+        "sph.spacing=0.005", f'sph.wall_layout="{layout}"', f'sph.xsph="{xsph}"', "time.end_time=0.6",
+        "output.progress=false"])
+    sim = Simulation(case, MPI.COMM_SELF)
+    girder = sim.walls.bodies.index("girder")
+    samples = []
+    while sim.time < 0.6:
+        sim.step(sim.next_dt())
+        if sim.time > 0.4:
+            samples.append(sim.body_forces()[girder][:2])
+    return np.mean(samples, axis=0)
+
+
+def dam_break(columns, h_over_dx, layout, xsph):
     case = load_case(HERE / "dam_break_martin_moyce.toml", [f"sph.spacing={A / columns}", f"sph.h_over_dx={h_over_dx}",
-                                                            f'sph.wall_layout="{layout}"', "output.progress=false"])
+                                                            f'sph.wall_layout="{layout}"', f'sph.xsph="{xsph}"',
+                                                            "output.progress=false"])
     recorder = FrontRecorder(0.001)
     Simulation(case, MPI.COMM_SELF, [recorder]).run()
     t, x = np.array(recorder.rows).T
@@ -63,14 +83,15 @@ def main():
     parser.add_argument("--columns", type=int, nargs="+", default=[20, 40, 80])
     parser.add_argument("--h-over-dx", type=float, default=1.0)
     parser.add_argument("--layout", default="paper", help="[sph] wall_layout of the dam breaks")
+    parser.add_argument("--xsph", default="velocity", choices=("velocity", "position"), help="[sph] xsph of every case")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
     fig, ax = plt.subplots(figsize=(5, 4))
-    print("hydrostatic tank, 0.1 m of water, after 0.5 s")
+    print(f"hydrostatic tank, 0.1 m of water, after 0.5 s, xsph {args.xsph}")
     for layout, spacing in (("paper", 0.005), ("surface_fitted", 0.005), ("surface_fitted", 0.0025)):
-        y, p, exact, load = hydrostatic(layout, spacing)
+        y, p, exact, load = hydrostatic(layout, spacing, args.xsph)
         error = np.abs(p / exact - 1)
         mid = np.argmin(np.abs(y - 0.5 * y.max()))
         print(f"  layout {layout:14s} dx {spacing:.4f}: pressure error mid-depth {100 * error[mid]:.2f} %, "
@@ -83,6 +104,14 @@ def main():
     fig.tight_layout()
     fig.savefig(out / "validation_hydrostatic.png", dpi=120)
 
+    print(f"girder 0.10 x 0.03 m in still water, dx = 5 mm, mean over 0.4-0.6 s, xsph {args.xsph}")
+    for layout in ("paper", "surface_fitted"):
+        for water_height, submerged in ((0.15, 0.03), (0.065, 0.015)):
+            fx, fy = buoyancy(layout, water_height, args.xsph)
+            weight = 1000.0 * G * 0.10 * submerged
+            print(f"  layout {layout:14s} water {water_height} m: lift / buoyancy {fy / weight:.3f}, "
+                  f"drag / buoyancy {fx / weight:+.4f}")
+
     ref = np.genfromtxt(VALIDATION / "martin_moyce1952_n2_2_front_table2.csv", delimiter=",", skip_header=5)
     t_ref, z_ref = ref[:, 0], ref[:, 1]
     window = (t_ref >= 1.0) & (t_ref <= 3.0)
@@ -91,9 +120,9 @@ def main():
     ax.plot(t_ref, z_ref, "ko", label="Martin & Moyce (1952) Table 2")
     ax.plot(t_ref, 1 + 2 * t_ref, "k:", label="Ritter, Z = 1 + 2T")
     previous = None
-    print(f"dam break, Martin & Moyce n^2 = 2, h/dx = {args.h_over_dx}, wall layout {args.layout}")
+    print(f"dam break, Martin & Moyce n^2 = 2, h/dx = {args.h_over_dx}, wall layout {args.layout}, xsph {args.xsph}")
     for columns in args.columns:
-        t, z = dam_break(columns, args.h_over_dx, args.layout)
+        t, z = dam_break(columns, args.h_over_dx, args.layout, args.xsph)
         error = np.interp(t_ref[window], t, z) / z_ref[window] - 1
         line = (f"  a/dx = {columns:3d}: front error over 1 <= T <= 3: max {100 * np.max(np.abs(error)):.1f} %, "
                 f"mean {100 * np.mean(error):+.1f} %")

@@ -89,17 +89,22 @@ def test_an_exception_on_one_rank_ends_the_job(tmp_path):
     assert time.monotonic() - started < 60
 
 
-def test_cli_on_two_ranks_writes_the_one_rank_diagnostics(tmp_path):
+def test_cli_on_two_ranks_writes_the_one_rank_diagnostics_and_the_whole_rate(tmp_path):
     case = tmp_path / "case.toml"
     case.write_text(toml_text(merged(TANK, case={"name": "cli_mpi"}, geometry={"length": 0.4, "water_length": 0.1},
                                      sph={"spacing": 0.004}, time={"end_time": 0.05},
                                      output={"diagnostics_interval": 0.005})))
-    rows = {}
+    rows, evaluations = {}, {}
     for ranks in (1, 2):
         out = tmp_path / f"out{ranks}"
         run_parsph(ranks, "run", case, "--out", out, "--quiet")
         rows[ranks] = np.genfromtxt(out / "diagnostics.csv", delimiter=",", names=True)
-        assert json.loads((out / "run.json").read_text())["ranks"] == ranks
+        record = json.loads((out / "run.json").read_text())
+        assert record["ranks"] == ranks
+        evaluations[ranks] = record["particle_steps_per_second"] * record["wall_seconds_stepping"]
     assert len(rows[1]) == len(rows[2]) == 11
+    # the rate counts every rank's particles: 2 ranks evaluate the 1-rank set plus their halos (it once
+    # counted rank 0's only, half the figure)
+    assert 1.0 <= evaluations[2] / evaluations[1] < 1.3
     for name in ("t", "mass", "kinetic_energy", "front_x", "n_water"):
         assert rows[2][name] == pytest.approx(rows[1][name], rel=1e-9, abs=1e-12), name

@@ -201,7 +201,8 @@ def test_a_job_killed_mid_run_leaves_its_earlier_outputs_whole(tmp_path):
     case = write_case(tmp_path, merged(DAM_BREAK, time={"end_time": 5.0}, output={"particles_interval": 0.002}))
     out = tmp_path / "out"
     process = start_run(["run", case, "--out", out, "--quiet"], start_new_session=True)
-    wait_for(lambda: len(list((out / "particles").glob("*.h5"))) >= 8, process)
+    # rank 0 converts a particle file to VTK before the run goes on, so the 9th file means the 8th is listed
+    wait_for(lambda: len(list((out / "particles").glob("*.h5"))) >= 9, process)
     os.killpg(process.pid, signal.SIGKILL)
     process.wait(timeout=60)
     files = sorted((out / "particles").glob("particles_*.h5"))
@@ -216,3 +217,13 @@ def test_restart_from_a_file_that_is_not_a_checkpoint_names_it(two_rank_run):
     particles = sorted((two_rank_run / "particles").glob("*.h5"))[0]
     done = subprocess.run(parsph_command(1, "restart", particles), capture_output=True, text=True, timeout=300)
     assert done.returncode == 2 and "not a parsph checkpoint" in done.stderr and str(particles) in done.stderr
+
+
+@pytest.mark.skipif(not h5py.get_config().mpi, reason="needs h5py built against MPI HDF5")
+def test_mpio_files_take_rank_0s_attributes_when_ranks_disagree(tmp_path):
+    # parallel HDF5 needs the same metadata from every rank; per-rank values once hung both ranks in H5Fclose
+    done = mpirun(2, "rank_attributes.py", tmp_path / "f.h5", timeout=120)
+    assert done.returncode == 0, done.stderr
+    with h5py.File(tmp_path / "f.h5.19", "r") as f:
+        assert f.attrs["wall_seconds"] == 1.0 and f.attrs["plugins"] == "{" + "x" * 19000 + "}"
+        assert f["x"][...].tolist() == [0.0, 1.0, 2.0, 0.0, 1.0, 2.0, 3.0]

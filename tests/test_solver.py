@@ -86,19 +86,24 @@ def test_a_water_particle_outside_the_domain_is_refused(comm, monkeypatch):
 
 
 def test_dam_break_conserves_mass_and_bounds_energy(comm):
-    case = tank_case(geometry={"water_length": 0.05, "water_height": 0.1}, time={"end_time": 0.08})
-    sim = Simulation(case, comm)
-    before = sim.global_diagnostics()
-    sim.run()
-    after = sim.global_diagnostics()
-    assert after["mass"] == before["mass"] and after["n_water"] == before["n_water"]
-    # before the front reaches the far wall: mechanical energy may only decrease (artificial viscosity),
-    # slowly at alpha = 0.01, while potential energy turns into kinetic
-    total_before = before["kinetic_energy"] + before["potential_energy"]
-    total_after = after["kinetic_energy"] + after["potential_energy"]
-    assert total_after < total_before
-    assert total_after > 0.95 * total_before
-    assert after["kinetic_energy"] > 0.2 * before["potential_energy"]
+    kept = {}
+    for form in ("position", "velocity"):
+        case = tank_case(geometry={"water_length": 0.05, "water_height": 0.1}, sph={"xsph": form},
+                         time={"end_time": 0.08})
+        sim = Simulation(case, comm)
+        before = sim.global_diagnostics()
+        sim.run()
+        after = sim.global_diagnostics()
+        assert after["mass"] == before["mass"] and after["n_water"] == before["n_water"]
+        # before the front reaches the far wall mechanical energy may only decrease, while potential energy turns
+        # into kinetic
+        total_before = before["kinetic_energy"] + before["potential_energy"]
+        kept[form] = (after["kinetic_energy"] + after["potential_energy"]) / total_before
+        assert after["kinetic_energy"] > 0.2 * before["potential_energy"]
+    # Monaghan's form loses only to the artificial viscosity, slowly at alpha = 0.01; the paper's velocity smoothing
+    # is a viscosity of about 1e-3 m^2/s more (README, XSPH), which takes several per cent of this small column's
+    assert 0.95 < kept["position"] < 1.0
+    assert 0.85 < kept["velocity"] < kept["position"] - 0.02
 
 
 def test_progress_in_a_batch_job_logs_time_step_water_rate_and_eta(comm, caplog):

@@ -52,7 +52,7 @@ def test_velocity_smoothing_conserves_momentum_among_water(seed):
     assert np.max(np.abs(sx)) > 0.1  # the smoothing did act
 
 
-@pytest.mark.parametrize("eps", [0.003, 0.005, 0.010, 0.1])
+@pytest.mark.parametrize("eps", [0.003, 0.005, 0.010, 0.1, 0.25])
 @pytest.mark.parametrize("h_over_dx", [1.0, 1.3])
 def test_velocity_smoothing_never_raises_the_kinetic_energy(eps, h_over_dx):
     for seed in range(4):
@@ -101,8 +101,8 @@ def test_literal_velocity_smoothing_with_an_adaptive_step_is_refused():
 
 
 def test_a_smoothing_that_would_replace_the_flow_is_refused():
-    with pytest.raises(CaseError, match=r"gives 0.2 per step at dt = 0.0001 s"):
-        validate(merged(TANK, sph={"xsph_rule": "literal", "xsph_eps": 0.2, "spacing": 0.01}, time={"dt": 1e-4}))
+    with pytest.raises(CaseError, match=r"gives 0.3 per step at dt = 0.0001 s"):
+        validate(merged(TANK, sph={"xsph_rule": "literal", "xsph_eps": 0.3, "spacing": 0.01}, time={"dt": 1e-4}))
 
 
 def test_run_json_records_the_rule_and_the_eps_applied(tmp_path):
@@ -117,6 +117,7 @@ def test_run_json_records_the_rule_and_the_eps_applied(tmp_path):
     assert xsph["form"] == "velocity" and xsph["rule"] == "scaled"
     assert xsph["eps_applied_per_step"] == pytest.approx([expected, expected], rel=1e-12)
     assert xsph["eps_h2_over_dt"] == pytest.approx(0.010 * 0.0025 ** 2 / 1.0e-5)
+    assert xsph["kinematic_viscosity_m2_per_s"] == pytest.approx(9.885e-4, rel=1e-3)
 
 
 def test_the_velocity_smoothing_damps_a_still_tank_s_motion_more_than_monaghan_s_form():
@@ -130,3 +131,15 @@ def test_the_velocity_smoothing_damps_a_still_tank_s_motion_more_than_monaghan_s
         energies[form] = sim.global_diagnostics()["kinetic_energy"]
     # water released at uniform density sloshes; smoothing its velocity each step takes energy out
     assert energies["velocity"] < 0.9 * energies["position"]
+
+
+def test_the_smoothing_sum_is_0_158_h2_times_the_laplacian():
+    from parsph.outputs import XSPH_VISCOSITY_FACTOR
+    dx, h = 0.005, 0.0075
+    ix, iy = np.meshgrid(np.arange(30), np.arange(30))
+    x, y = ix.ravel() * dx, iy.ravel() * dx
+    n = len(x)
+    vx, vy = (x - 0.07) ** 2 + 3.0 * (y - 0.07) ** 2, np.zeros(n)  # laplacian of vx: 8
+    sx, _ = xsph_sums(x, y, vx, vy, np.full(n, 1000.0), np.full(n, 1000.0 * dx * dx), h)
+    centre = np.flatnonzero((np.abs(x - 0.07) < 1e-9) & (np.abs(y - 0.07) < 1e-9))
+    assert sx[centre][0] / (8.0 * h * h) == pytest.approx(XSPH_VISCOSITY_FACTOR, rel=0.03)
