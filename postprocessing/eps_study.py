@@ -120,7 +120,7 @@ def summarise(run_dir, disorder_time=DISORDER_TIME):
     }
 
 
-COLUMNS = (("run", "run", "{}"), ("dx [mm]", "spacing_mm", "{:g}"), ("dt [s]", "dt", "{:g}"),
+COLUMNS = (("run", "run", "{}"), ("dx [mm]", "spacing_mm", "{:g}"), ("dt [s]", "dt", "{}"),
            ("eps applied", "eps_applied", "{:.4g}"), ("ranks", "ranks", "{}"), ("to t [s]", "end_time", "{:.2f}"),
            ("impact [s]", "impact_s", "{:.3f}"), ("max speed 0.2 s before [m/s]", "speed_before_impact", "{:.2f}"),
            ("drag peak (0.1 s) [N/m]", "drag_peak", "{:.1f}"), ("at [s]", "drag_peak_t", "{:.2f}"),

@@ -22,6 +22,7 @@ sys.path.insert(0, str(ROOT / "postprocessing"))
 
 import animate  # noqa: E402
 import case_reference  # noqa: E402
+import eps_study  # noqa: E402
 import plot_forces  # noqa: E402
 import report  # noqa: E402
 import snapshots  # noqa: E402
@@ -279,3 +280,37 @@ def test_paraview_screenshot(run_dir, tmp_path, view):
     pixels = frames_of(out)[0]
     drawn_rows = np.count_nonzero((pixels < 250).any(axis=2).any(axis=1))
     assert drawn_rows > 0.3 * pixels.shape[0]
+
+
+def test_nearest_neighbour_disorder_is_zero_on_a_lattice_and_large_for_random_points():
+    ix, iy = np.meshgrid(np.arange(20), np.arange(20))
+    d = eps_study.nearest_neighbour_distances(0.005 * ix.ravel(), 0.005 * iy.ravel())
+    assert d == pytest.approx(np.full(400, 0.005))
+    rng = np.random.default_rng(0)
+    d = eps_study.nearest_neighbour_distances(rng.uniform(0, 1, 2000), rng.uniform(0, 1, 2000))
+    # Poisson points in 2-D: nearest-neighbour distances have a coefficient of variation of 0.52
+    assert d.std() / d.mean() == pytest.approx(0.52, abs=0.04)
+
+
+def test_eps_study_measures_agree_with_the_run_files(run_dir, tmp_path, capsys):
+    row = eps_study.summarise(run_dir, disorder_time=0.6)
+    forces = plot_forces.summarise_forces(run_dir)
+    assert row["impact_s"] == forces["impact_time_s"]
+    assert row["drag_peak"] == pytest.approx(forces["drag_avg_max"][0])
+    assert row["lift_max_t"] == pytest.approx(forces["lift_avg_max"][1])
+    record = json.loads((run_dir / "run.json").read_text())
+    assert row["eps_applied"] == record["xsph"]["eps_applied_per_step"][1] and row["xsph"] == "velocity"
+    diag = np.genfromtxt(run_dir / "diagnostics.csv", delimiter=",", names=True)
+    before = (diag["t"] >= row["impact_s"] - 0.2) & (diag["t"] <= row["impact_s"])
+    assert row["speed_before_impact"] == diag["max_speed"][before].max()
+    assert 0.0 < row["disorder_cv"] < 0.6 and row["disorder_n"] > 10 and row["disorder_t"] == pytest.approx(0.6)
+    eps_study.main(["table", str(run_dir), str(run_dir), "--markdown", "--json", str(tmp_path / "rows.json"),
+                    "--disorder-time", "0.6"])
+    out = capsys.readouterr().out
+    assert out.count("| dx [mm] |") == 1 and len(out.splitlines()) == 4  # header, rule, two rows
+    assert len(json.loads((tmp_path / "rows.json").read_text())) == 2
+    eps_study.main(["forces", str(run_dir), "--out", str(tmp_path / "eps")])
+    eps_study.main(["snapshots", str(run_dir), str(run_dir), "--time", "0.6", "--out", str(tmp_path / "snap.png")])
+    eps_study.main(["convergence", "--literal", str(run_dir), "--scaled", str(run_dir), "--out", str(tmp_path / "c.png")])
+    for name in ("eps_drag.png", "eps_lift.png", "snap.png", "c.png"):
+        assert_picture(tmp_path / name)
