@@ -116,6 +116,9 @@ def run(args, checkpoint=None):
         hdf5_mode = choose_mode(case.output.hdf5_mode)
     except ValueError as err:
         raise CaseError(f"{case.source}: {err}") from None
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CaseError(f"--out {out_dir}: is a file, not a folder; name a folder for the run's outputs")
+    check_memory(case, comm)
     if comm.Get_rank() == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
     comm.Barrier()
@@ -142,6 +145,22 @@ def run(args, checkpoint=None):
     log.info("done: %d steps to t = %.4g s in %.1f s (%.3g particle-steps/s over all ranks)", sim.step_count,
              sim.time, sim.wall_seconds, evaluations / max(sim.wall_seconds, 1e-30))
     return 0
+
+
+def check_memory(case, comm):
+    """Refuse a case whose particles would not fit the memory of the nodes the job runs on, before building it."""
+    from mpi4py import MPI
+
+    from .config import BYTES_PER_PARTICLE, estimated_particles
+    node = comm.Split_type(MPI.COMM_TYPE_SHARED)
+    nodes = comm.allreduce(1 if node.Get_rank() == 0 else 0)
+    node.Free()
+    node_bytes = comm.allreduce(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"), op=MPI.MIN)
+    need = estimated_particles(case) * BYTES_PER_PARTICLE
+    if need > nodes * node_bytes:
+        raise CaseError(f"{case.source}: [sph] spacing = {case.sph.spacing:g} m would create about "
+                        f"{estimated_particles(case):.3g} particles, which need about {need / 2 ** 30:.3g} GiB at "
+                        f"{BYTES_PER_PARTICLE} B each; this job has {nodes} node(s) of {node_bytes / 2 ** 30:.3g} GiB")
 
 
 def case_of_checkpoint(path, overrides=()):

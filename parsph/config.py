@@ -302,6 +302,11 @@ def load_case(path, overrides=()):
         raw = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise CaseError(f"{path}: case file not found") from None
+    except IsADirectoryError:
+        raise CaseError(f"{path}: is a folder, not a case file") from None
+    except UnicodeDecodeError as err:
+        raise CaseError(f"{path}: not UTF-8 text (TOML files must be UTF-8): byte 0x{err.object[err.start]:02x} "
+                        f"at position {err.start}") from None
     except tomllib.TOMLDecodeError as err:
         raise CaseError(f"{path}: not valid TOML: {err}") from None
     for text in overrides:
@@ -416,6 +421,7 @@ def _check_consistency(case, source):
             raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the girder "
                             f"({g.girder_width} x {g.girder_depth} m)")
     _check_gauges_inside(case, source)
+    _check_particle_count(case, source)
     dt = case.time.dt
     if isinstance(dt, str) and dt != "adaptive":
         raise CaseError(f"{source}: [time] dt = {dt!r}: expected a number or 'adaptive'")
@@ -449,6 +455,40 @@ def _check_xsph(case, source):
         raise CaseError(f"{source}: [sph] xsph_eps = {s.xsph_eps:g} gives {case.xsph_eps_applied(dt):.4g} per step "
                         f"at dt = {dt:.4g} s (xsph_rule = {s.xsph_rule!r}), above {XSPH_EPS_STEP_LIMIT}: the "
                         "velocity smoothing would replace the flow, not smooth it")
+
+
+# bytes per particle to plan with: the benchmark's peak is 470-850 B per particle summed over ranks (README,
+# Performance), and a rank holds halo and ghost rows on top of its own
+BYTES_PER_PARTICLE = 1024
+
+
+def estimated_particles(case):
+    """Water and wall particles the case's geometry and spacing would create (walls from their outline)."""
+    g = case.geometry
+    dx = case.sph.spacing
+    if g.type == "tank":
+        water = g.water_length * g.water_height
+        walls = g.length + 2 * g.wall_height
+    else:
+        water = g.tank_length * g.water_height
+        walls = g.tank_length + g.flume_length + g.tank_wall_height + g.gate_height
+    if g.girder:
+        walls += 2 * (g.girder_width + g.girder_depth)
+    return water / dx ** 2 + walls / dx
+
+
+def _check_particle_count(case, source):
+    """Refuse, before any allocation, a spacing whose particles could not fit a very large machine's memory."""
+    count = estimated_particles(case)
+    if count * BYTES_PER_PARTICLE > MAX_MEMORY_BYTES:
+        raise CaseError(f"{source}: [sph] spacing = {case.sph.spacing:g} m would create about {count:.3g} particles, "
+                        f"which need about {count * BYTES_PER_PARTICLE / 2 ** 40:.3g} TiB at {BYTES_PER_PARTICLE} B "
+                        f"each, more than the {MAX_MEMORY_BYTES / 2 ** 40:g} TiB parsph allows a case")
+
+
+# a case beyond this is a typo, not a run (a thousand nodes of 256 GiB); the run itself compares the count with
+# the memory of the ranks it got (parsph.cli)
+MAX_MEMORY_BYTES = 256 * 2 ** 40
 
 
 def _check_gauges_inside(case, source):

@@ -51,6 +51,11 @@ def write_particles(path, comm, mode, fields, attrs, groups=None):
     """
     path = Path(path)
     tmp = temporary_name(path)
+    # all ranks agree that the folder is there before they open the file together: one rank failing inside the
+    # collective open would leave the others waiting
+    if comm.allreduce(0 if path.parent.is_dir() else 1) > 0:
+        raise FileNotFoundError(f"the output folder {path.parent} is gone (deleted while the run was going?); "
+                                f"{path.name} was not written")
     n_local = len(next(iter(fields.values()))) if fields else 0
     counts = rank_counts(comm, n_local)
     attrs = {**attrs, "rank_counts": counts}

@@ -417,6 +417,9 @@ class Simulation:
         once the plugins (a checkpoint among them) have had that step.
         """
         end = self.case.time.end_time
+        # the shortest step the loop takes to land on an output time, and the slack in reaching one: a millionth
+        # of the CFL bound at c0, whatever the end time (a fraction of end_time made 1e288 s steps of end_time = 1e300)
+        tolerance = 1e-6 * self.case.time.courant * self.h / self.case.sound_speed
         for plugin in self.plugins:
             state = self.plugin_states.get(type(plugin).__name__)
             if state is None:
@@ -425,11 +428,11 @@ class Simulation:
                 plugin.resume(self, state)
         status = "completed"
         try:
-            while self.time < end * (1.0 - 1e-12):
+            while self.time < end - tolerance:
                 dt = min(self.next_dt(), end - self.time)
                 due = min((p.next_time for p in self.plugins), default=math.inf)
-                if self.time + dt > due - 1e-12 * end:
-                    dt = max(due - self.time, 1e-12 * end)
+                if self.time + dt > due - tolerance:
+                    dt = max(due - self.time, tolerance)
                 started = wallclock.perf_counter()
                 self.last_dt = dt
                 self.step(dt)

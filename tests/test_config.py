@@ -162,3 +162,37 @@ def test_bad_gauges_name_the_file_the_gauge_and_the_key(tmp_path, edit, words):
         load_case(path)
     for word in words + ["case.toml"]:
         assert word in str(err.value)
+
+
+def test_a_case_file_that_is_not_utf8_names_the_encoding(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(GOOD.replace('name = "tank"', 'name = "t\xe2nk"').encode("latin-1"))
+    with pytest.raises(CaseError, match=r"latin1.toml: not UTF-8 text \(TOML files must be UTF-8\): byte 0xe2"):
+        load_case(path)
+
+
+def test_a_spacing_that_would_create_too_many_particles_is_refused_before_allocating(tmp_path):
+    # 0.1 x 0.1 m of water at 1e-9 m: 1e16 particles
+    with pytest.raises(CaseError, match=r"spacing = 1e-09 m would create about 1e\+16 particles, which need about "
+                                        r"9.31e\+06 TiB at 1024 B each, more than the 256 TiB"):
+        load_case(write(tmp_path, GOOD.replace("spacing = 0.01", "spacing = 1e-9")))
+
+
+def test_a_case_larger_than_the_jobs_memory_is_refused_by_the_run(tmp_path):
+    # 1e10 particles pass the case file's sanity bound, not a machine of less than 9 TiB: 0.1 x 0.1 m at 1e-6 m
+    # (Monaghan's XSPH: the paper's velocity smoothing, scaled to so fine a spacing, is refused first)
+    path = write(tmp_path, GOOD.replace("spacing = 0.01", 'spacing = 1e-6\nxsph = "position"'))
+    done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(path), "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "would create about 1e+10 particles, which need about 9.54e+03 GiB" in done.stderr
+    assert "this job has 1 node(s) of" in done.stderr and not (tmp_path / "out").exists()
+
+
+def test_out_naming_a_file_is_refused(tmp_path):
+    taken = tmp_path / "taken"
+    taken.write_text("a file")
+    done = subprocess.run([sys.executable, "-m", "parsph.cli", "run", str(write(tmp_path, GOOD)), "--out", str(taken)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and f"--out {taken}: is a file, not a folder" in done.stderr
+    assert taken.read_text() == "a file"

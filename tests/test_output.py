@@ -227,3 +227,12 @@ def test_mpio_files_take_rank_0s_attributes_when_ranks_disagree(tmp_path):
     with h5py.File(tmp_path / "f.h5.19", "r") as f:
         assert f.attrs["wall_seconds"] == 1.0 and f.attrs["plugins"] == "{" + "x" * 19000 + "}"
         assert f["x"][...].tolist() == [0.0, 1.0, 2.0, 0.0, 1.0, 2.0, 3.0]
+
+
+def test_writing_into_a_vanished_folder_names_it(tmp_path):
+    from mpi4py import MPI
+
+    from parsph.hdf5io import write_particles
+    gone = tmp_path / "run" / "checkpoints"
+    with pytest.raises(FileNotFoundError, match=r"the output folder .*run/checkpoints is gone"):
+        write_particles(gone / "checkpoint_000000001.h5", MPI.COMM_SELF, "gather", {"x": np.zeros(3)}, {})

@@ -154,3 +154,22 @@ def test_a_neighbour_table_too_narrow_is_widened_and_gives_the_same_forces(comm)
     assert np.count_nonzero(Q.owned("n_neigh")[water] > 3) > 0.9 * np.count_nonzero(water)
     for name in ("ax", "ay", "drho", "sxx"):
         assert np.array_equal(Q.owned(name), P.owned(name)), name
+
+
+def test_an_enormous_end_time_steps_at_the_cfl_bound_not_at_a_fraction_of_it(comm):
+    from parsph.outputs import Plugin
+
+    class StopAfterSteps(Plugin):
+        def __init__(self):
+            super().__init__()
+            self.interval = 0.001
+
+        def after_step(self, sim):
+            super().after_step(sim)
+            sim.stop_requested = sim.step_count >= 30
+
+    case = tank_case(time={"end_time": 1e300})
+    sim = Simulation(case, comm, [StopAfterSteps()])
+    assert sim.run() == "interrupted"
+    # 30 steps of at most the CFL bound, C h / c0 = 0.2 x 0.005 / 14.0 s, some shortened onto output times
+    assert sim.step_count == 30 and 0.0 < sim.time <= 30 * 0.2 * 0.005 / case.sound_speed
