@@ -6,6 +6,7 @@ Usage:
                                                                             the paper's Figs. 9 and 10)
   python postprocessing/eps_study.py snapshots RUN_DIR [RUN_DIR ...] --out PNG [--time 1.6]   (Figs. 5-7)
   python postprocessing/eps_study.py convergence --literal RUN_DIR ... --scaled RUN_DIR ... --out PNG
+  python postprocessing/eps_study.py spread RUN_DIR RUN_DIR [RUN_DIR ...]   (runs that differ by round-off only)
 
 Reads each run's forces.csv, diagnostics.csv and run.json, and for the disorder and the snapshots its particle
 file nearest the asked time. The measures, per run (README, "The eps study"):
@@ -236,6 +237,20 @@ def plot_convergence(literal, scaled, out):
     return out
 
 
+SPREAD_MEASURES = ("impact_s", "speed_before_impact", "drag_peak", "drag_peak_t", "mean_drag", "lift_max",
+                   "lift_max_t", "overtops_at", "over_girder_kg_per_m", "disorder_cv")
+
+
+def print_spread(rows):
+    """Mean, sample standard deviation and range over runs that differ by round-off only, per measure."""
+    print(f"{len(rows)} runs: " + ", ".join(r["run"] for r in rows))
+    print("| measure | mean | standard deviation | min | max |")
+    print("|---|---|---|---|---|")
+    for key in SPREAD_MEASURES:
+        values = np.array([r[key] for r in rows], float)
+        print(f"| {key} | {values.mean():.4g} | {values.std(ddof=1):.3g} | {values.min():.4g} | {values.max():.4g} |")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -256,6 +271,8 @@ def main(argv=None):
     p.add_argument("--literal", nargs="+", required=True)
     p.add_argument("--scaled", nargs="+", required=True)
     p.add_argument("--out", required=True)
+    p = sub.add_parser("spread", help="mean and spread of the measures over runs that differ by round-off")
+    p.add_argument("runs", nargs="+")
     args = parser.parse_args(argv)
     if args.command == "table":
         rows = [summarise(r, args.disorder_time) for r in args.runs]
@@ -266,6 +283,8 @@ def main(argv=None):
         print(*plot_forces(args.runs, args.out))
     elif args.command == "snapshots":
         print(plot_snapshots(args.runs, args.out, args.time, args.vmax))
+    elif args.command == "spread":
+        print_spread([summarise(r) for r in args.runs])
     else:
         print(plot_convergence(args.literal, args.scaled, args.out))
 

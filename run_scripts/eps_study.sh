@@ -28,7 +28,7 @@ options() {  # NAME -> case file and overrides
 }
 
 runs=("$@")
-[ ${#runs[@]} -gt 0 ] || runs=(I_5mm II_5mm III_5mm I_10mm I_10mm_literal I_5mm_jitter1 I_5mm_jitter2 I_2.5mm I_5mm_literal)
+[ ${#runs[@]} -gt 0 ] || runs=(I_5mm II_5mm III_5mm I_10mm I_10mm_literal I_5mm_jitter1 I_5mm_jitter2 I_5mm_literal I_2.5mm)
 for name in "${runs[@]}"; do
     read -r case_file overrides <<<"$(options "$name")"
     sets=()

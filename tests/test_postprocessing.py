@@ -309,6 +309,9 @@ def test_eps_study_measures_agree_with_the_run_files(run_dir, tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.count("| dx [mm] |") == 1 and len(out.splitlines()) == 4  # header, rule, two rows
     assert len(json.loads((tmp_path / "rows.json").read_text())) == 2
+    eps_study.main(["spread", str(run_dir), str(run_dir)])
+    spread = capsys.readouterr().out
+    assert f"| drag_peak | {row['drag_peak']:.4g} | 0 |" in spread
     eps_study.main(["forces", str(run_dir), "--out", str(tmp_path / "eps")])
     eps_study.main(["snapshots", str(run_dir), str(run_dir), "--time", "0.6", "--out", str(tmp_path / "snap.png")])
     eps_study.main(["convergence", "--literal", str(run_dir), "--scaled", str(run_dir), "--out", str(tmp_path / "c.png")])

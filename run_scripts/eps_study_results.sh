@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The eps study's results for docs/results/ from the runs of run_scripts/eps_study.sh (README, "The eps study"):
+# each finished or stopped run's small files (forces, gauges, diagnostics, run.json; never particle files), the
+# figures and the table. Usage: bash run_scripts/eps_study_results.sh [RUNS_DIR] [RESULTS_DIR]
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+runs="${1:-$root/runs/eps_study}"
+results="${2:-$root/docs/results}"
+python="$root/.venv/bin/python"
+study="$root/postprocessing/eps_study.py"
+mkdir -p "$results"
+present=()
+for dir in "$runs"/*/; do
+    name="$(basename "$dir")"
+    [ -f "$dir/forces.csv" ] || continue
+    mkdir -p "$results/$name"
+    cp "$dir"/{forces.csv,gauges.csv,diagnostics.csv,run.json} "$results/$name/"
+    present+=("$name")
+done
+has() { [[ " ${present[*]} " == *" $1 "* ]]; }
+conditions=()
+for c in I_5mm II_5mm III_5mm; do has "$c" && conditions+=("$runs/$c"); done
+if [ ${#conditions[@]} -gt 0 ]; then
+    "$python" "$study" forces "${conditions[@]}" --out "$results/conditions_5mm"
+    "$python" "$study" snapshots "${conditions[@]}" --time 1.6 --vmax 3.0 --out "$results/conditions_5mm_t1.6.png"
+fi
+literal=(); scaled=()
+for r in I_10mm_literal I_5mm_literal I_2.5mm; do has "$r" && literal+=("$runs/$r"); done
+for r in I_10mm I_5mm I_2.5mm; do has "$r" && scaled+=("$runs/$r"); done
+if [ ${#literal[@]} -gt 0 ] && [ ${#scaled[@]} -gt 0 ]; then
+    "$python" "$study" convergence --literal "${literal[@]}" --scaled "${scaled[@]}" --out "$results/convergence_condition_I.png"
+fi
+spread=()
+for r in I_5mm I_5mm_jitter1 I_5mm_jitter2; do has "$r" && spread+=("$runs/$r"); done
+if [ ${#spread[@]} -gt 1 ]; then
+    "$python" "$study" forces "${spread[@]}" --out "$results/spread_I_5mm"
+    "$python" "$study" spread "${spread[@]}" | tee "$results/spread_I_5mm.md"
+fi
+all=(); for name in "${present[@]}"; do all+=("$runs/$name"); done
+"$python" "$study" table "${all[@]}" --markdown --json "$results/measures.json" | tee "$results/measures.md"
