@@ -30,11 +30,13 @@ for r in I_10mm I_5mm I_2.5mm; do has "$r" && scaled+=("$runs/$r"); done
 if [ ${#literal[@]} -gt 0 ] && [ ${#scaled[@]} -gt 0 ]; then
     "$python" "$study" convergence --literal "${literal[@]}" --scaled "${scaled[@]}" --out "$results/convergence_condition_I.png"
 fi
-spread=()
-for r in I_5mm I_5mm_jitter1 I_5mm_jitter2; do has "$r" && spread+=("$runs/$r"); done
-if [ ${#spread[@]} -gt 1 ]; then
-    "$python" "$study" forces "${spread[@]}" --out "$results/spread_I_5mm"
-    "$python" "$study" spread "${spread[@]}" | tee "$results/spread_I_5mm.md"
-fi
+for dx in 5mm 10mm; do
+    spread=()
+    for r in "I_$dx" "I_${dx}_jitter1" "I_${dx}_jitter2"; do has "$r" && spread+=("$runs/$r"); done
+    if [ ${#spread[@]} -gt 1 ]; then
+        "$python" "$study" forces "${spread[@]}" --out "$results/spread_I_$dx"
+        "$python" "$study" spread "${spread[@]}" | tee "$results/spread_I_$dx.md"
+    fi
+done
 all=(); for name in "${present[@]}"; do all+=("$runs/$name"); done
 "$python" "$study" table "${all[@]}" --markdown --json "$results/measures.json" | tee "$results/measures.md"
