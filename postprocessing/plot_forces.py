@@ -30,11 +30,12 @@ def read_forces(run_dir):
 
 
 def centred_average(t, values, window):
-    """Centred moving average over `window` seconds of evenly sampled values."""
+    """Centred moving average over `window` seconds of evenly sampled values; within half a window of either end,
+    the average of the samples there are (not a window padded with zeros)."""
     step = np.median(np.diff(t)) if len(t) > 1 else window
     n = max(1, int(round(window / step)))
-    kernel = np.ones(n) / n
-    return np.convolve(values, kernel, mode="same")
+    kernel = np.ones(n)
+    return np.convolve(values, kernel, mode="same") / np.convolve(np.ones(len(values)), kernel, mode="same")
 
 
 def read_case(run_dir):

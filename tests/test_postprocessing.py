@@ -317,3 +317,10 @@ def test_eps_study_measures_agree_with_the_run_files(run_dir, tmp_path, capsys):
     eps_study.main(["convergence", "--literal", str(run_dir), "--scaled", str(run_dir), "--out", str(tmp_path / "c.png")])
     for name in ("eps_drag.png", "eps_lift.png", "snap.png", "c.png"):
         assert_picture(tmp_path / name)
+
+
+def test_the_centred_average_does_not_sag_at_the_ends():
+    t = np.arange(0.0, 1.0, 0.001)
+    assert plot_forces.centred_average(t, np.full(len(t), 2.0), 0.1) == pytest.approx(np.full(len(t), 2.0))
+    ramp = plot_forces.centred_average(t, t, 0.1)
+    assert ramp[500] == pytest.approx(t[500], abs=1e-3) and ramp[0] == pytest.approx(t[:50].mean(), abs=1e-3)
