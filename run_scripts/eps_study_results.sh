@@ -27,6 +27,12 @@ fi
 literal=(); scaled=()
 for r in I_10mm_literal I_5mm_literal I_2.5mm; do has "$r" && literal+=("$runs/$r"); done
 for r in I_10mm I_5mm I_2.5mm; do has "$r" && scaled+=("$runs/$r"); done
+# without I_10mm, the main job stands in for it: the same scaled smoothing at 10 mm, with an adaptive dt
+if ! has I_10mm && [ -f "$root/runs/girder_coarse/forces.csv" ]; then
+    scaled=("$root/runs/girder_coarse" "${scaled[@]}")
+    mkdir -p "$results/girder_coarse"
+    cp "$root/runs/girder_coarse"/{forces.csv,gauges.csv,diagnostics.csv,run.json} "$results/girder_coarse/"
+fi
 if [ ${#literal[@]} -gt 0 ] && [ ${#scaled[@]} -gt 0 ]; then
     "$python" "$study" convergence --literal "${literal[@]}" --scaled "${scaled[@]}" --out "$results/convergence_condition_I.png"
 fi
@@ -39,4 +45,5 @@ for dx in 5mm 10mm; do
     fi
 done
 all=(); for name in "${present[@]}"; do all+=("$runs/$name"); done
+[ -d "$results/girder_coarse" ] && all+=("$root/runs/girder_coarse")
 "$python" "$study" table "${all[@]}" --markdown --json "$results/measures.json" | tee "$results/measures.md"
