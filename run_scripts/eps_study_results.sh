@@ -38,7 +38,9 @@ if [ ${#literal[@]} -gt 0 ] && [ ${#scaled[@]} -gt 0 ]; then
 fi
 for dx in 5mm 10mm; do
     spread=()
-    for r in "I_$dx" "I_${dx}_jitter1" "I_${dx}_jitter2"; do has "$r" && spread+=("$runs/$r"); done
+    for r in "I_$dx" "I_${dx}_jitter1" "I_${dx}_jitter2" "I_${dx}_twin37" "I_${dx}_twin53"; do
+        has "$r" && spread+=("$runs/$r")
+    done
     if [ ${#spread[@]} -gt 1 ]; then
         "$python" "$study" forces "${spread[@]}" --out "$results/spread_I_$dx"
         "$python" "$study" spread "${spread[@]}" | tee "$results/spread_I_$dx.md"
