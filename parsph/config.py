@@ -85,9 +85,10 @@ SCHEMA = {
             "replaces the water's velocity; 'position', Monaghan's, it only moves the particle",
             choices=("velocity", "position")),
         Key("xsph_rule", str, "scaled", "", "'scaled': xsph_eps applied as xsph_eps (dt / xsph_reference_dt) "
-            "(xsph_reference_h / h)^2 in each step of the velocity form, which keeps the velocity smoothing's diffusivity eps h^2 / dt of "
-            "the reference (at the paper's 2.5 mm and 1e-5 s exactly its eps); 'literal': xsph_eps applied each "
-            "step as given, which needs a fixed dt (README, XSPH)", choices=("scaled", "literal")),
+            "(xsph_reference_h / h)^2 in each step of the velocity form, which keeps the velocity smoothing's "
+            "diffusivity eps h^2 / dt of the reference (at the paper's 2.5 mm and 1e-5 s exactly its eps); "
+            "'literal': xsph_eps applied each step as given, which needs a fixed dt (README, XSPH)",
+            choices=("scaled", "literal")),
         Key("xsph_reference_h", float, 0.0025, "m", "smoothing length the scaled xsph_eps belongs to (the paper's, "
             "Table 1)", positive=True),
         Key("xsph_reference_dt", float, 1.0e-5, "s", "time step the scaled xsph_eps belongs to (the paper's, Table 1)",

@@ -19,7 +19,8 @@ checkpoint see. The sum xsph^{n+1} is taken in the one force evaluation, at x^{n
 it differs from the sum over v^{n+1} by dt/2 (a^{n+1} - a^n), second order, and a second pass over the
 neighbours to remove that would double the cost of pass 1. Among water particles the pair term
 m_j/rho_ij (v_j - v_i) W_ij is antisymmetric, so the smoothing conserves momentum exactly whatever
-velocity the sum was taken with; near a wall the ghosts' mirrored velocities make it a wall friction.
+velocity the sum was taken with; near a wall the ghosts (normal velocity reversed, tangential kept) make it
+damp the motion toward the wall, not along it.
 """
 import numba
 

@@ -220,10 +220,12 @@ def plot_convergence(literal, scaled, out):
         rows = sorted((summarise(r) for r in runs), key=lambda r: r["spacing_mm"])
         dx = [r["spacing_mm"] for r in rows]
         for ax, key in zip(axes, ("drag_peak", "mean_drag", "impact_s")):
-            ax.plot(dx, [r[key] for r in rows], marker, label=name)
+            # a run whose bore never reached the girder has no load to converge: left out, not drawn as 0
+            ax.plot(dx, [r[key] if r["impact_s"] == r["impact_s"] else np.nan for r in rows], marker, label=name)
     for ax, title in zip(axes, ("drag peak, 0.1 s average [N/m]", "mean drag over 1 s after impact [N/m]",
                                 "impact time [s]")):
         ax.set_xscale("log")
+        ax.minorticks_off()
         ax.set_xticks([2.5, 5, 10])
         ax.set_xticklabels(["2.5", "5", "10"])
         ax.set_xlabel("particle spacing [mm]")
