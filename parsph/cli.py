@@ -156,10 +156,11 @@ def check_memory(case, comm):
     nodes = comm.allreduce(1 if node.Get_rank() == 0 else 0)
     node.Free()
     node_bytes = comm.allreduce(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"), op=MPI.MIN)
-    need = estimated_particles(case) * BYTES_PER_PARTICLE
+    count = estimated_particles(case)
+    need = count * BYTES_PER_PARTICLE
     if need > nodes * node_bytes:
         raise CaseError(f"{case.source}: [sph] spacing = {case.sph.spacing:g} m would create about "
-                        f"{estimated_particles(case):.3g} particles, which need about {need / 2 ** 30:.3g} GiB at "
+                        f"{count:.3g} particles, which need about {need / 2 ** 30:.3g} GiB at "
                         f"{BYTES_PER_PARTICLE} B each; this job has {nodes} node(s) of {node_bytes / 2 ** 30:.3g} GiB")
 
 

@@ -158,7 +158,8 @@ class Simulation:
             self, cuts=self.domain.cuts, must_migrate=self.must_migrate, n_lost=lost, n_removed=removed,
             removed_gid_sum=removed_gids, n_water_initial=self.n_water_initial,
             n_particles_initial=self.n_particles_initial, gid_checksum_initial=self.gid_checksum_initial,
-            evaluations=self.evaluations, particle_evaluations=int(particle_evaluations), wall_seconds=wall_seconds, last_dt=self.last_dt, plugins=json.dumps(plugin_states), hdf5_mode=mode)
+            evaluations=self.evaluations, particle_evaluations=int(particle_evaluations), wall_seconds=wall_seconds,
+            last_dt=self.last_dt, plugins=json.dumps(plugin_states), hdf5_mode=mode)
         hdf5io.write_particles(path, self.domain.comm, mode, {name: P.owned(name) for name in FIELDS}, attrs)
 
     def _restore(self, path):

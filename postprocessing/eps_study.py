@@ -10,7 +10,7 @@ Usage:
 
 Reads each run's forces.csv, diagnostics.csv and run.json, and for the disorder and the snapshots its particle
 file nearest the asked time. The measures, per run (README, "The eps study"):
-- impact: the bore's arrival, first |Fx| above 0.5 N/m (plot_forces.IMPACT_FORCE);
+- impact: the bore's arrival, first |Fx| above 0.5 N/m (plot_forces.summarise_forces);
 - speed before impact: the largest water speed in diagnostics.csv over the 0.2 s before the impact;
 - drag peak: the largest 0.1 s centred average of Fx; mean drag: the mean of that average over the second
   after impact (the paper's "drag overall");
@@ -27,7 +27,8 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
-from plot_forces import IMPACT_FORCE, centred_average, impact_time
+from plot_forces import centred_average, summarise_forces
+from snapshots import girder_box, output_files, read_snapshot, zoom_bounds
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -47,15 +48,12 @@ def read_run(run_dir):
 
 
 def nearest_particle_file(run_dir, time):
-    """(time, path) of the run's particle file nearest `time`, or None."""
-    import h5py
-    best = None
-    for path in sorted((Path(run_dir) / "particles").glob("particles_*.h5")):
-        with h5py.File(path, "r") as f:
-            t = float(f.attrs["time"])
-        if best is None or abs(t - time) < abs(best[0] - time):
-            best = (t, path)
-    return best
+    """(time, path) of the run's particle file nearest `time`, or None when it has none."""
+    try:
+        files = output_files(run_dir)
+    except FileNotFoundError:
+        return None
+    return min(files, key=lambda item: abs(item[0] - time))
 
 
 def nearest_neighbour_distances(x, y):
@@ -76,12 +74,11 @@ def disorder(run_dir, case, time=DISORDER_TIME):
     found = nearest_particle_file(run_dir, time)
     if found is None:
         return float("nan"), float("nan"), 0
-    g = case["geometry"]
+    x0, x1, _, top = girder_box(case)
     with h5py.File(found[1], "r") as f:
         water = f["kind"][...] == 0
         x, y = f["x"][...][water], f["y"][...][water]
-    near = ((x > g["girder_x"] - DISORDER_REACH) & (x < g["girder_x"] + g["girder_width"] + DISORDER_REACH)
-            & (y < g["girder_bottom"] + g["girder_depth"] + DISORDER_REACH))
+    near = (x > x0 - DISORDER_REACH) & (x < x1 + DISORDER_REACH) & (y < top + DISORDER_REACH)
     if np.count_nonzero(near) < 10:
         return found[0], float("nan"), int(np.count_nonzero(near))
     d = nearest_neighbour_distances(x[near], y[near])
@@ -92,11 +89,10 @@ def summarise(run_dir, disorder_time=DISORDER_TIME):
     """The study's measures of one run (module docstring), with what the run applied."""
     record, forces, diag = read_run(run_dir)
     case = record["case"]
-    g = case["geometry"]
-    t, fx, fy = forces["t_s"], forces["Fx_Nm"], forces["Fy_Nm"]
-    drag, lift = centred_average(t, fx, 0.1), centred_average(t, fy, 0.1)
-    impact = impact_time(t, fx, IMPACT_FORCE)
-    impact = float("nan") if impact is None else impact
+    t = forces["t_s"]
+    drag = centred_average(t, forces["Fx_Nm"], 0.1)
+    peaks = summarise_forces(run_dir)
+    impact = float("nan") if peaks["impact_time_s"] is None else peaks["impact_time_s"]
     before = (diag["t"] >= impact - BEFORE_IMPACT) & (diag["t"] <= impact)
     after = (t >= impact) & (t <= impact + AFTER_IMPACT)
     over = np.flatnonzero(diag["n_over_girder"] > 0)
@@ -111,10 +107,10 @@ def summarise(run_dir, disorder_time=DISORDER_TIME):
         "jitter": case["sph"].get("initial_jitter", 0.0), "status": record["status"], "end_time": float(t[-1]),
         "impact_s": impact,
         "speed_before_impact": float(diag["max_speed"][before].max()) if before.any() else float("nan"),
-        "drag_peak": float(drag.max()), "drag_peak_t": float(t[np.argmax(drag)]),
+        "drag_peak": peaks["drag_avg_max"][0], "drag_peak_t": peaks["drag_avg_max"][1],
         "mean_drag": float(drag[after].mean()) if after.any() and t[-1] >= impact + AFTER_IMPACT else float("nan"),
-        "lift_max": float(lift.max()), "lift_max_t": float(t[np.argmax(lift)]),
-        "lift_min": float(lift.min()), "lift_min_t": float(t[np.argmin(lift)]),
+        "lift_max": peaks["lift_avg_max"][0], "lift_max_t": peaks["lift_avg_max"][1],
+        "lift_min": peaks["lift_avg_min"][0], "lift_min_t": peaks["lift_avg_min"][1],
         "overtops_at": float(diag["t"][over[0]]) if len(over) else float("nan"),
         "over_girder_kg_per_m": float(diag["n_over_girder"].max() * particle_mass),
         "disorder_t": disorder_at, "disorder_cv": disorder_cv, "disorder_n": disorder_n,
@@ -152,7 +148,8 @@ def label(run_dir):
     record = json.loads((Path(run_dir) / "run.json").read_text())
     s = record["case"]["sph"]
     applied = (record.get("xsph") or {}).get("eps_applied_per_step")
-    eps = f"eps = {s['xsph_eps']:g}" + (f" (applied {applied[1]:.3g})" if applied and applied[1] != s["xsph_eps"] else "")
+    scaled = applied and applied[1] != s["xsph_eps"]
+    eps = f"eps = {s['xsph_eps']:g}" + (f" (applied {applied[1]:.3g})" if scaled else "")
     return f"{Path(run_dir).name}: {eps}, dx = {s['spacing'] * 1e3:g} mm"
 
 
@@ -181,7 +178,6 @@ def plot_forces(run_dirs, prefix):
 
 def plot_snapshots(run_dirs, out, time=DISORDER_TIME, vmax=None):
     """The water around the girder coloured by speed at `time`, one panel per run on one colour scale."""
-    from snapshots import read_snapshot, zoom_bounds
     snaps = []
     for run_dir in run_dirs:
         found = nearest_particle_file(run_dir, time)
