@@ -18,26 +18,26 @@ def kernel_norm(h, dim):
 
 @inline
 def kernel_w(r, h, norm):
-    """Cubic spline W(r, h) of Monaghan & Lattanzio, eq. (3); support 2h; `norm` is kernel_norm(h, dim)."""
+    """Cubic spline W(r, h) of Monaghan & Lattanzio, eq. (3); support 2h; `norm` is kernel_norm(h, dim).
+
+    Written as (norm / 6) [(2 - q)+^3 - 4 (1 - q)+^3], which is the spline's two pieces without a branch: the
+    neighbour loops evaluate it for every candidate within the cell stencil, beyond 2h too (it is 0 there), and
+    a branch per candidate that the processor cannot predict cost more than the arithmetic.
+    """
     q = r / h
-    if q < 1.0:
-        return norm * (2.0 / 3.0 - q * q + 0.5 * q * q * q)
-    if q < 2.0:
-        s = 2.0 - q
-        return norm * s * s * s / 6.0
-    return 0.0
+    s = max(2.0 - q, 0.0)
+    t = max(1.0 - q, 0.0)
+    return norm / 6.0 * (s * s * s - 4.0 * t * t * t)
 
 
 @inline
 def kernel_dwdr(r, h, norm):
-    """Radial derivative dW/dr of the cubic spline (negative inside the support)."""
+    """Radial derivative dW/dr of the cubic spline (negative inside the support, 0 at r = 0 and beyond 2h),
+    branch-free like kernel_w: (norm / h) [2 (1 - q)+^2 - (2 - q)+^2 / 2]."""
     q = r / h
-    if q < 1.0:
-        return norm / h * (-2.0 * q + 1.5 * q * q)
-    if q < 2.0:
-        s = 2.0 - q
-        return -0.5 * norm / h * s * s
-    return 0.0
+    s = max(2.0 - q, 0.0)
+    t = max(1.0 - q, 0.0)
+    return norm / h * (2.0 * t * t - 0.5 * s * s)
 
 
 @inline

@@ -6,7 +6,7 @@ import numpy as np
 
 from .formulas import (artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
                        wall_repulsion)
-from .neighbours import row_range, stencil_rows
+from .neighbours import row_range, stencil
 from .particles import FLUID, WALL
 
 
@@ -22,17 +22,25 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
 
     The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
     2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their
-    number, which may exceed the row's length: the caller then widens the table and repeats the pass.
+    number; the row's last slot takes every candidate's write once the row is full, so when n_listed[i]
+    reaches the row's length the caller widens the table and repeats the pass.
     """
     norm = kernel_norm(h, 2)
     reach2 = 4.0 * h * h
     r0_2 = r0 * r0
-    room = listed.shape[1]
+    # below any spacing: keeps dW/dr / r finite for a particle and itself (whose terms vanish: v_j - v_i = 0)
+    r_tiny = 1e-9 * h
+    last = listed.shape[1] - 1
     for t in numba.prange(len(targets)):
         i = targets[t]
         n_listed[i] = 0
         if kind[i] != FLUID:
             continue
+        xi = x[i]
+        yi = y[i]
+        vxi = vx[i]
+        vyi = vy[i]
+        rhoi = rho[i]
         gxx = 0.0
         gxy = 0.0
         gyx = 0.0
@@ -42,42 +50,37 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
         count = 0
         n_list = 0
         c = cell_of[i]
-        first_row, end_row = stencil_rows(c, ncx, ncy, span)
+        first_row, end_row, first_col, last_col = stencil(c, ncx, ncy, span)
         for row in range(first_row, end_row):
-            start, end = row_range(c, row, ncx, span, cell_start)
+            start, end = row_range(row, first_col, last_col, ncx, cell_start)
             for k in range(start, end):
                 j = order[k]
-                if j == i:
-                    continue
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
+                dx = xi - x[j]
+                dy = yi - y[j]
                 r2 = dx * dx + dy * dy
                 wall = kind[j] == WALL
-                if r2 > r0_2 if wall else r2 >= reach2:
+                near = (r2 < (r0_2 if wall else reach2)) & (j != i)
+                # every candidate is written at the list's end, which moves on only for a neighbour: no branch
+                listed[i, min(n_list, last)] = j
+                n_list += near
+                if wall or not near:
                     continue
-                if n_list < room:
-                    listed[i, n_list] = j
-                n_list += 1
-                if wall:
-                    continue
-                r = math.sqrt(r2)
                 count += 1
-                dvx = vx[j] - vx[i]
-                dvy = vy[j] - vy[i]
-                if r > 0.0:
-                    f = kernel_dwdr(r, h, norm) / r
-                    vol = m[j] / rho[j]
-                    wx = f * dx
-                    wy = f * dy
-                    gxx += vol * dvx * wx
-                    gxy += vol * dvy * wx
-                    gyx += vol * dvx * wy
-                    gyy += vol * dvy * wy
-                w = kernel_w(r, h, norm) * m[j] / (0.5 * (rho[i] + rho[j]))
+                r = max(math.sqrt(r2), r_tiny)
+                dvx = vx[j] - vxi
+                dvy = vy[j] - vyi
+                f = kernel_dwdr(r, h, norm) / r * m[j] / rho[j]
+                wx = f * dx
+                wy = f * dy
+                gxx += dvx * wx
+                gxy += dvy * wx
+                gyx += dvx * wy
+                gyy += dvy * wy
+                w = kernel_w(r, h, norm) * m[j] / (0.5 * (rhoi + rho[j]))
                 sx += w * dvx
                 sy += w * dvy
         div = gxx + gyy
-        drho[i] = -rho[i] * div
+        drho[i] = -rhoi * div
         sxx[i] = 2.0 * gxx - 2.0 / 3.0 * div
         syy[i] = 2.0 * gyy - 2.0 / 3.0 * div
         sxy[i] = gxy + gyx
@@ -186,9 +189,9 @@ def kernel_sums(px, py, x, y, m, rho, kind, values, n_sources, h, cell_of_point,
     weight = np.zeros(n_points)
     for q in numba.prange(n_points):
         c = cell_of_point[q]
-        first_row, end_row = stencil_rows(c, ncx, ncy, span)
+        first_row, end_row, first_col, last_col = stencil(c, ncx, ncy, span)
         for row in range(first_row, end_row):
-            start, end = row_range(c, row, ncx, span, cell_start)
+            start, end = row_range(row, first_col, last_col, ncx, cell_start)
             for k in range(start, end):
                 j = order[k]
                 if j >= n_sources or kind[j] != FLUID:

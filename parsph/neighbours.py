@@ -122,20 +122,20 @@ def counting_sort(x, y, n, kind, passive, x_min, y_min, cell, ncx, ncy, cell_of,
 
 
 @numba.njit(inline="always", cache=True)
-def stencil_rows(c, ncx, ncy, span):
-    """Grid rows [first, last) within `span` rows of cell c."""
+def stencil(c, ncx, ncy, span):
+    """Grid rows [first_row, end_row) and columns [first_col, last_col] within `span` cells of cell c.
+
+    Worked out once per particle: an integer division for each row cost pass 1 a sixth of its time.
+    """
     cy = c // ncx
-    return max(cy - span, 0), min(cy + span, ncy - 1) + 1
+    cx = c - cy * ncx
+    return max(cy - span, 0), min(cy + span, ncy - 1) + 1, max(cx - span, 0), min(cx + span, ncx - 1)
 
 
 @numba.njit(inline="always", cache=True)
-def row_range(c, row, ncx, span, cell_start):
-    """Sorted-index range [start, end) of the 2 span + 1 cells of grid row `row` around cell c (one
-    contiguous run)."""
-    cx = c % ncx
-    first = row * ncx + max(cx - span, 0)
-    last = row * ncx + min(cx + span, ncx - 1)
-    return cell_start[first], cell_start[last + 1]
+def row_range(row, first_col, last_col, ncx, cell_start):
+    """Sorted-index range [start, end) of the stencil's cells in grid row `row` (one contiguous run)."""
+    return cell_start[row * ncx + first_col], cell_start[row * ncx + last_col + 1]
 
 
 @numba.njit(cache=True)
@@ -147,9 +147,9 @@ def count_pairs_within(x, y, n, radius, cell_of, cell_start, order, ncx, ncy, sp
         c = cell_of[i]
         if c < 0:
             continue
-        first_row, end_row = stencil_rows(c, ncx, ncy, span)
+        first_row, end_row, first_col, last_col = stencil(c, ncx, ncy, span)
         for row in range(first_row, end_row):
-            start, end = row_range(c, row, ncx, span, cell_start)
+            start, end = row_range(row, first_col, last_col, ncx, cell_start)
             for k in range(start, end):
                 j = order[k]
                 if j == i:

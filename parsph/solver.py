@@ -98,6 +98,7 @@ class Simulation:
         self.wall_started = wallclock.perf_counter()
         self.wall_clock = 0.0
         self.plugin_states = {}
+        self.plugins_started = False
         self.diagnostics = {}
         self.restored_from = checkpoint
         if checkpoint is None:
@@ -248,9 +249,10 @@ class Simulation:
             self.domain.finish_halo_update(P, pending)
         with self.phase("pass 1"):
             most = int(n_listed[:n_targets].max(initial=0))
-            while most > self.list_room:
-                # a particle has more neighbours than its row holds: widen the table and list them all again
-                self.list_room = most + most // 4
+            while most >= self.list_room:
+                # a particle has more neighbours than its row holds less the one slot pass 1 writes every
+                # candidate to: widen the table and list them all again
+                self.list_room = most + most // 4 + 1
                 del self._scratch["listed"]
                 listed = self.buffer("listed", n_targets, np.int32, shape=(self.list_room,))
                 self.pass_one(np.arange(n_targets), listed, n_listed)
@@ -411,23 +413,27 @@ class Simulation:
                          f"the bound {self.case.max_speed:.4g} m/s ([output] max_speed) or a non-finite value"
                          f"{detail}")
 
-    def run(self):
+    def run(self, until=None):
         """Step to the case's end time, calling each plugin when its output is due; returns the status.
 
-        A stop request (see `stop_requested`) ends the run after the step in which every rank saw it,
-        once the plugins (a checkpoint among them) have had that step.
+        With `until` before the end time, the loop pauses there ("paused") without finalising the plugins, and
+        a later call goes on (the benchmark times stretches of a run this way). A stop request (see
+        `stop_requested`) ends the run after the step in which every rank saw it, once the plugins (a
+        checkpoint among them) have had that step.
         """
-        end = self.case.time.end_time
+        end = self.case.time.end_time if until is None else min(until, self.case.time.end_time)
         # the shortest step the loop takes to land on an output time, and the slack in reaching one: a millionth
         # of the CFL bound at c0, whatever the end time (a fraction of end_time made 1e288 s steps of end_time = 1e300)
         tolerance = 1e-6 * self.case.time.courant * self.h / self.case.sound_speed
-        for plugin in self.plugins:
-            state = self.plugin_states.get(type(plugin).__name__)
-            if state is None:
-                plugin.start(self)
-            else:
-                plugin.resume(self, state)
-        status = "completed"
+        if not self.plugins_started:
+            for plugin in self.plugins:
+                state = self.plugin_states.get(type(plugin).__name__)
+                if state is None:
+                    plugin.start(self)
+                else:
+                    plugin.resume(self, state)
+            self.plugins_started = True
+        status = "completed" if end == self.case.time.end_time else "paused"
         try:
             while self.time < end - tolerance:
                 dt = min(self.next_dt(), end - self.time)
@@ -451,8 +457,9 @@ class Simulation:
             status = "blown up" if isinstance(err, BlowUp) else f"stopped: {type(err).__name__}"
             raise
         finally:
-            for plugin in self.plugins:
-                plugin.finalise(self, status)
+            if status != "paused":
+                for plugin in self.plugins:
+                    plugin.finalise(self, status)
         return status
 
     # ---- measurements -------------------------------------------------------------------------------

@@ -7,6 +7,9 @@ is one force evaluation of one particle (water and wall virtual particles both c
   python run_scripts/benchmark.py [--water 20000] [--steps 200] [--repeats 3] [--h-over-dx 1.0]
   python run_scripts/benchmark.py --ranks 1 2 --water 20000 80000 320000 --h-over-dx 1.3   # the table
   python run_scripts/benchmark.py --ranks 1 2 --water 100000 --io   # and the cost of a particle file
+  mpiexec -n 2 python run_scripts/benchmark.py --case run_scripts/girder_condition_I.toml --span 0.02
+      # a case file's full method (gate, girder ghosts, forces, gauges, outputs) over --span seconds of flow from
+      # its start, or from --checkpoint, extrapolated to its end time
 """
 import argparse
 import json
@@ -103,6 +106,73 @@ def measure(args):
     }
 
 
+def measure_case(args):
+    """A case file's whole run loop, plugins and all, over args.span s of flow in args.repeats stretches, on
+    COMM_WORLD; rank 0 returns the figures. The outputs go to a temporary folder, deleted afterwards."""
+    from parsph.cli import build_plugins, case_of_checkpoint, configure_threads
+    from parsph.config import load_case
+    from parsph.hdf5io import choose_mode
+    from parsph.solver import Simulation
+
+    comm = MPI.COMM_WORLD
+    threads = configure_threads(comm, args.threads)
+    checkpoint = Path(args.checkpoint) if args.checkpoint else None
+    case = case_of_checkpoint(checkpoint, args.set) if checkpoint else load_case(args.case, args.set)
+    folder = Path(comm.bcast(tempfile.mkdtemp(prefix="parsph_case_") if comm.Get_rank() == 0 else None))
+    try:
+        plugins = build_plugins(case, folder, True, choose_mode(case.output.hdf5_mode))
+        started = time.perf_counter()
+        sim = Simulation(case, comm, plugins, checkpoint)
+        first = time.perf_counter() - started
+        # the first steps load the integrator's and the plugins' kernels
+        sim.run(until=sim.time + 0.1 * args.span)
+        t_start = sim.time
+        stretch = args.span / args.repeats
+        seconds_per_flow_second, rates, phase_runs, steps = [], [], [], 0
+        for _ in range(args.repeats):
+            sim.timers.clear()
+            steps_before, evaluations_before, t_before = sim.step_count, sim.particle_evaluations, sim.time
+            comm.Barrier()
+            t0 = time.perf_counter()
+            sim.run(until=sim.time + stretch)
+            elapsed = sim.domain.max(time.perf_counter() - t0)
+            evaluations = sim.domain.sum([sim.particle_evaluations - evaluations_before])[0]
+            n_steps = sim.step_count - steps_before
+            steps += n_steps
+            seconds_per_flow_second.append(elapsed / (sim.time - t_before))
+            rates.append(evaluations / elapsed)
+            phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / n_steps for name in PHASES})
+        n_particles = int(sim.domain.sum([sim.particles.n_owned])[0])
+    finally:
+        comm.Barrier()
+        if comm.Get_rank() == 0:
+            shutil.rmtree(folder, ignore_errors=True)
+    median = statistics.median(seconds_per_flow_second)
+    median_run = seconds_per_flow_second.index(statistics.median_low(seconds_per_flow_second))
+    return {"case": case.case.name, "source": str(checkpoint or args.case), "ranks": comm.Get_size(),
+            "threads": threads, "particles": n_particles, "first_evaluation_s": first, "t_start": t_start,
+            "t_end": sim.time, "steps": steps, "end_time": case.time.end_time,
+            "seconds_per_flow_second": seconds_per_flow_second, "rates": rates,
+            "step_ms": 1e3 * median * (sim.time - t_start) / steps,
+            "extrapolated_minutes": median * (case.time.end_time - t_start) / 60.0,
+            "phases": phase_runs[median_run]}
+
+
+def report_case(result):
+    print(f"{result['case']} ({result['source']}) on {result['ranks']} rank(s) x {result['threads']} thread(s): "
+          f"{result['particles']} particles, t = {result['t_start']:.4g} to {result['t_end']:.4g} s in "
+          f"{result['steps']} steps")
+    print(f"  first evaluation (JIT compile or cache load): {result['first_evaluation_s']:.2f} s")
+    print(f"  wall seconds per second of flow: {statistics.median(result['seconds_per_flow_second']):.0f} (median; "
+          f"runs {', '.join(f'{s:.0f}' for s in result['seconds_per_flow_second'])}); {result['step_ms']:.2f} ms a "
+          f"step; particle-steps per second {statistics.median(result['rates']) / 1e6:.3f} M over all ranks")
+    print(f"  extrapolated to the end time {result['end_time']:.4g} s: {result['extrapolated_minutes']:.1f} minutes "
+          f"(at this stretch's cost per second of flow)")
+    total = sum(result["phases"].values())
+    print("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in result["phases"].items() if t > 0)
+          + f" (sum {1e3 * total:.2f} ms of {result['step_ms']:.2f})")
+
+
 def measure_output(sim, repeats):
     """Seconds per particle file and bytes per particle in each HDF5 mode, and the VTK conversion on rank 0."""
     import h5py
@@ -191,8 +261,18 @@ def main():
     parser.add_argument("--io", action="store_true", help="also time writing a particle file in each HDF5 mode")
     parser.add_argument("--independent", action="store_true",
                         help="with --ranks N: N single-rank runs at once instead of one N-rank run")
+    parser.add_argument("--case", help="time this case file's full run loop instead of the dam break")
+    parser.add_argument("--checkpoint", help="with --case: start from this checkpoint of the case (a flowing state)")
+    parser.add_argument("--span", type=float, default=0.02, help="with --case: seconds of flow to time")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="with --case: override a case-file value (repeatable)")
     parser.add_argument("--json", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.case or args.checkpoint:
+        result = measure_case(args)
+        if MPI.COMM_WORLD.Get_rank() == 0:
+            report_case(result)
+        return
     if args.ranks:
         results = []
         for water in args.water:

@@ -2,7 +2,10 @@
 import re
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
+
+import pytest
 
 BENCHMARK = Path(__file__).resolve().parents[1] / "run_scripts" / "benchmark.py"
 
@@ -26,3 +29,30 @@ def test_the_benchmark_reports_rates_pairs_neighbours_memory_and_every_phase_on_
                   "integration", "reductions"):
         assert len(re.findall(rf"per step: .*\b{phase} [\d.]+ ms", out)) == 2, phase
     assert out.count("first evaluation (JIT compile or cache load)") == 2
+
+
+def test_the_case_mode_times_a_case_files_whole_loop_on_two_ranks_and_extrapolates_to_its_end_time():
+    from helpers import MPIEXEC
+    case = Path(__file__).resolve().parents[1] / "run_scripts" / "girder_coarse.toml"
+    before = set(Path(tempfile.gettempdir()).glob("parsph_case_*"))
+    run = subprocess.run([MPIEXEC, "-n", "2", sys.executable, str(BENCHMARK), "--case", str(case), "--span", "0.004",
+                          "--repeats", "2", "--threads", "1", "--set", "time.end_time=0.4"],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    out = run.stdout
+    header = re.search(r"on 2 rank\(s\) x 1 thread\(s\): (\d+) particles, t = ([\d.e-]+) to ([\d.e-]+) s in (\d+) "
+                       r"steps", out)
+    assert header, out
+    t_start, t_end = float(header[2]), float(header[3])
+    # a tenth of the span warms up, then the two stretches of half the span each
+    assert t_start == pytest.approx(0.0004, abs=1e-4) and t_end - t_start == pytest.approx(0.004, rel=1e-3)
+    per_second = re.search(r"wall seconds per second of flow: (\d+) \(median; runs (\d+), (\d+)\); ([\d.]+) ms a step",
+                           out)
+    assert per_second, out
+    minutes = float(re.search(r"extrapolated to the end time 0.4 s: ([\d.]+) minutes", out)[1])
+    # the median of two is their mean; 0.4 s less the warm-up at that cost
+    mean = (int(per_second[2]) + int(per_second[3])) / 2
+    assert minutes == pytest.approx(mean * (0.4 - t_start) / 60, rel=0.02, abs=0.02)
+    for phase in ("pass 1", "pass 2", "ghosts", "halo", "integration"):
+        assert re.search(rf"per step: .*\b{phase} [\d.]+ ms", out), phase
+    assert set(Path(tempfile.gettempdir()).glob("parsph_case_*")) == before, "the temporary outputs were left behind"
