@@ -22,7 +22,7 @@ class Key:
     positive: bool = False
     non_negative: bool = False
     choices: tuple = ()
-    increasing: bool = False  # a list whose values must increase
+    ascending: bool = False  # a list whose values must not decrease
     size: int = 0  # a list of exactly this many values (0: any number)
 
     def check(self, value):
@@ -39,8 +39,8 @@ class Key:
                 return "expected a list of numbers"
             if self.size and len(value) != self.size:
                 return f"expected a list of {self.size} numbers"
-            if self.increasing and any(b <= a for a, b in zip(value, value[1:])):
-                return "must be increasing"
+            if self.ascending and any(b < a for a, b in zip(value, value[1:])):
+                return "must not decrease (equal values leave a rank an empty slab)"
         if self.choices and value not in self.choices:
             return f"must be one of {', '.join(map(repr, self.choices))}"
         if isinstance(value, float) and not math.isfinite(value):
@@ -118,8 +118,8 @@ SCHEMA = {
     "parallel": _keys(
         Key("rebalance_interval", int, 100, "steps", "re-cut the slabs for equal work every this many steps; 0: never",
             non_negative=True),
-        Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 increasing values) instead of balanced ones",
-            increasing=True),
+        Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 values, none below the one before; two equal "
+            "values leave a rank empty) instead of balanced ones", ascending=True),
         Key("strain_halo", str, "exchange", "", "how pass 2 gets the halo's strain-rate tensors: 'exchange' (a "
             "second halo exchange after pass 1) or 'wide' (a halo of 4h computed through pass 1 by each rank)",
             choices=("exchange", "wide")),

@@ -2,7 +2,10 @@
 
 The only solver module that talks to the communicator, which is passed in. Every rank owns the
 particles with cuts[rank] <= x < cuts[rank + 1]; on one rank every exchange is empty and every
-reduction returns its input, through the same calls.
+reduction returns its input, through the same calls. Halo and migration traffic goes only to the
+"partners", the ranks whose slabs lie within the halo's reach (the two neighbours, or more past slabs
+narrower than the reach or empty), over a neighbourhood collective on a graph communicator: a step's
+messages do not grow with the rank count.
 """
 import numpy as np
 from mpi4py import MPI
@@ -43,9 +46,37 @@ class Domain:
         self.cuts = np.concatenate([[-np.inf], np.linspace(x_min, x_max, self.size + 1)[1:-1], [np.inf]])
         if self.fixed_cuts:
             self.cuts[1:-1] = self.fixed_cuts
+        self.partners = np.zeros(0, np.int64)
+        self.neighbourhood = None
+        self._find_partners()
         self._halo_send = np.zeros(0, np.int64)
-        self._halo_counts = np.zeros(self.size, np.int64)
-        self._halo_recv_counts = np.zeros(self.size, np.int64)
+        self._halo_counts = np.zeros(0, np.int64)
+        self._halo_recv_counts = np.zeros(0, np.int64)
+
+    def set_cuts(self, cuts):
+        """Take these cuts (e.g. a checkpoint's); collective, like every change of the cuts."""
+        self.cuts[:] = cuts
+        self._find_partners()
+
+    def _find_partners(self):
+        """The other non-empty slabs less than `reach` away from this one, and a graph communicator linking
+        each rank with them (collective). An empty slab has no partners: it needs no halo, and only a
+        migration after a re-cut (which goes to all ranks) can hand it particles."""
+        if self.size == 1:
+            return
+        lo, hi = self.cuts[:-1], self.cuts[1:]
+        me = self.rank
+        gap = np.maximum(np.maximum(lo - hi[me], lo[me] - hi), 0.0)
+        near = (gap <= self.reach) & (lo < hi) & (lo[me] < hi[me])
+        near[me] = False
+        partners = np.flatnonzero(near)
+        if self.neighbourhood is not None and np.array_equal(partners, self.partners):
+            return
+        if self.neighbourhood is not None:
+            self.neighbourhood.Free()
+        self.partners = partners
+        ranks = [int(r) for r in partners]
+        self.neighbourhood = self.comm.Create_dist_graph_adjacent(ranks, ranks, reorder=False)
 
     # ---- ownership ----------------------------------------------------------------------------------
     def owner(self, x):
@@ -63,6 +94,7 @@ class Domain:
         cumulative = np.cumsum(self.sum(local))
         targets = cumulative[-1] * np.arange(1, self.size) / self.size
         self.cuts[1:-1] = edges[1:][np.searchsorted(cumulative, targets)]
+        self._find_partners()
 
     def load_ratio(self, kind):
         """Busiest rank's work over the mean work."""
@@ -72,58 +104,68 @@ class Domain:
         return float(loads.max() / loads.mean()) if loads.mean() > 0 else 1.0
 
     # ---- particle exchanges -------------------------------------------------------------------------
-    def _exchange(self, buffer, send_counts, recv_counts=None, wait=True):
-        """Alltoallv of the rows of a float64 (n, k) buffer grouped by destination rank; the receive counts
-        are exchanged first unless given. With wait=False the transfer is only started: returns the
-        receive buffer (filled once the returned request completes) and the request."""
+    def _exchange(self, buffer, send_counts, recv_counts=None, wait=True, everyone=False):
+        """Rows of a float64 (n, k) buffer grouped by destination, to the partners (send_counts has one entry
+        per partner) or, with `everyone`, to all ranks (one per rank) by Alltoallv; the receive counts are
+        exchanged first unless given. With wait=False the transfer is only started: returns the receive
+        buffer (filled once the returned request completes) and the request."""
+        comm = self.comm if everyone else self.neighbourhood
         if recv_counts is None:
-            recv_counts = np.zeros(self.size, np.int64)
-            self.comm.Alltoall(send_counts, recv_counts)
+            recv_counts = np.zeros(len(send_counts), np.int64)
+            if everyone:
+                comm.Alltoall(send_counts, recv_counts)
+            else:
+                comm.Neighbor_alltoall(send_counts, recv_counts)
         k = buffer.shape[1]
         received = np.empty((int(recv_counts.sum()), k))
-        send_displ = np.concatenate([[0], np.cumsum(send_counts)[:-1]]) * k
-        recv_displ = np.concatenate([[0], np.cumsum(recv_counts)[:-1]]) * k
+        send_displ = (np.cumsum(send_counts) - send_counts) * k
+        recv_displ = (np.cumsum(recv_counts) - recv_counts) * k
         send = [np.ascontiguousarray(buffer), send_counts * k, send_displ, MPI.DOUBLE]
         recv = [received, recv_counts * k, recv_displ, MPI.DOUBLE]
         if not wait:
-            return received, (self.comm.Ialltoallv(send, recv), send)
-        self.comm.Alltoallv(send, recv)
+            start = comm.Ialltoallv if everyone else comm.Ineighbor_alltoallv
+            return received, (start(send, recv), send)
+        (comm.Alltoallv if everyone else comm.Neighbor_alltoallv)(send, recv)
         return received, recv_counts
 
     def migrate(self, particles):
-        """Hand every owned particle outside this rank's slab to its owner, all fields, ids kept."""
+        """Hand every owned particle outside this rank's slab to its owner, all fields, ids kept.
+
+        Particles that drifted out of their slab go to a partner; after a re-cut they may belong anywhere, and
+        then (all ranks decide together) the exchange goes to all ranks."""
         if self.size == 1:
             return
         P = particles
         owner = self.owner(P.owned("x"))
         leaving = np.flatnonzero(owner != self.rank)
         leaving = leaving[np.argsort(owner[leaving], kind="stable")]
-        send_counts = np.bincount(owner[leaving], minlength=self.size).astype(np.int64)
+        destinations = owner[leaving]
+        everyone = self.comm.allreduce(int(not np.all(np.isin(destinations, self.partners))), op=MPI.MAX) > 0
+        if everyone:
+            send_counts = np.bincount(destinations, minlength=self.size).astype(np.int64)
+        else:
+            send_counts = np.bincount(np.searchsorted(self.partners, destinations),
+                                      minlength=len(self.partners)).astype(np.int64)
         names = list(FIELDS)
         buffer = np.stack([P.owned(name)[leaving].astype(np.float64) for name in names], axis=1).reshape(-1, len(names))
-        received, _ = self._exchange(buffer, send_counts)
+        received, _ = self._exchange(buffer, send_counts, everyone=everyone)
         keep = np.ones(P.n_owned, bool)
         keep[leaving] = False
         P.keep_owned(keep)
         P.add_owned(**{name: received[:, c].astype(FIELDS[name]) for c, name in enumerate(names)})
 
     def exchange_halo(self, particles):
-        """Append copies of other ranks' owned particles within `reach` of this rank's slab as halo rows."""
+        """Append copies of the partners' owned particles within `reach` of this rank's slab as halo rows."""
         P = particles
         P.n_halo = P.n_ghost = 0
         if self.size == 1:
             return
         x = P.owned("x")
-        sends, counts = [], np.zeros(self.size, np.int64)
-        for other in range(self.size):
-            if other == self.rank or self.cuts[other] >= self.cuts[other + 1]:
-                continue
-            near = np.flatnonzero((x >= self.cuts[other] - self.reach) & (x < self.cuts[other + 1] + self.reach))
-            sends.append(near)
-            counts[other] = len(near)
+        sends = [np.flatnonzero((x >= self.cuts[other] - self.reach) & (x < self.cuts[other + 1] + self.reach))
+                 for other in self.partners]
         self._halo_send = np.concatenate(sends) if sends else np.zeros(0, np.int64)
-        self._halo_counts = counts
-        received, self._halo_recv_counts = self._exchange(self._pack(P, HALO_FIELDS), counts)
+        self._halo_counts = np.array([len(near) for near in sends], np.int64)
+        received, self._halo_recv_counts = self._exchange(self._pack(P, HALO_FIELDS), self._halo_counts)
         n = received.shape[0]
         P.reserve(P.n_owned + n)
         for c, name in enumerate(HALO_FIELDS):

@@ -197,8 +197,9 @@ class SeriesHDF5(Plugin):
 
 
 class ParticleOutput(Plugin):
-    """particles/particles_NNNNNN.h5 every `interval` (all ranks write, see parsph.hdf5io), and from it
-    vtk/*.vtu plus the particles.pvd and walls.pvd series that ParaView opens as a time series."""
+    """particles/particles_NNNNNN.h5 every `interval` (all ranks write, see parsph.hdf5io), the particles.xdmf and
+    walls.xdmf collections through which ParaView reads those files as a time series, and with `vtk` also
+    vtk/*.vtu plus the particles.pvd and walls.pvd series."""
 
     FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
 
@@ -210,6 +211,7 @@ class ParticleOutput(Plugin):
         self.vtk = vtk
         self.index = 0
         self.entries = []
+        self.layouts = {}  # particle file -> its datasets' shapes, for the XDMF collections (parsph.xdmf)
 
     def _make_folder(self, sim):
         if sim.domain.rank == 0:
@@ -242,6 +244,9 @@ class ParticleOutput(Plugin):
         self.index += 1
         if sim.domain.rank == 0:
             self.entries.append((sim.time, str(path.relative_to(self.out_dir))))
+            from .xdmf import write_run_collections
+            self.layouts.pop(str(path), None)  # a restart in the same folder rewrites the files after its checkpoint
+            write_run_collections(self.out_dir, self.entries, self.layouts)
             if self.vtk:
                 from .vtk import export_step, write_run_series
                 export_step(path, self.out_dir)

@@ -193,7 +193,7 @@ class Simulation:
         self.removed_gid_sum = float(attrs["removed_gid_sum"]) if first else 0.0
         self.particle_evaluations = int(attrs["particle_evaluations"]) if first else 0
         if same_ranks:
-            self.domain.cuts[:] = attrs["cuts"]
+            self.domain.set_cuts(attrs["cuts"])
             self.must_migrate = bool(attrs["must_migrate"])
         else:
             self.domain.balance_cuts(self.particles.owned("x"), self.particles.owned("kind"))

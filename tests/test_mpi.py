@@ -1,4 +1,4 @@
-"""Two-rank runs under mpiexec against one-rank runs: same particles, forces, conservation, no hangs."""
+"""Runs on 2, 3 and 4 ranks under mpiexec against one-rank runs: same particles, forces, conservation, no hangs."""
 import json
 import time
 from pathlib import Path
@@ -108,3 +108,61 @@ def test_cli_on_two_ranks_writes_the_one_rank_diagnostics_and_the_whole_rate(tmp
     assert 1.0 <= evaluations[2] / evaluations[1] < 1.3
     for name in ("t", "mass", "kinetic_energy", "front_x", "n_water"):
         assert rows[2][name] == pytest.approx(rows[1][name], rel=1e-9, abs=1e-12), name
+
+
+@pytest.mark.parametrize("cuts, partners", [
+    ([0.25, 0.5, 0.75], [[1], [0, 2], [1, 3], [2]]),             # wide slabs: the two neighbours only
+    ([0.25, 0.3, 0.75], [[1, 2], [0, 2], [0, 1, 3], [2]]),       # slab 1 narrower than the 0.1 m reach
+    ([0.5, 0.5, 0.75], [[2], [], [0, 3], [2]]),                  # slab 1 empty: 0 and 2 talk directly
+])
+def test_halo_traffic_goes_to_the_slabs_within_reach_only_and_brings_every_particle_in_reach(tmp_path, cuts,
+                                                                                            partners):
+    out = tmp_path / "partners.json"
+    done = mpirun(4, "partners.py", json.dumps(cuts), out, timeout=120)
+    assert done.returncode == 0, done.stderr
+    results = json.loads(out.read_text())
+    assert [r["partners"] for r in results] == partners
+    assert all(r["halo_as_expected"] for r in results)
+    assert sum(r["halo_rows"] for r in results) > 0
+
+
+@pytest.mark.parametrize("ranks", [3, 4])
+def test_three_and_four_ranks_give_the_one_rank_particles(tmp_path, one_and_two, ranks):
+    one, _ = one_and_two
+    many = run_steps(tmp_path, ranks, DAM_BREAK)
+    assert np.array_equal(one["gid"], many["gid"])
+    assert np.all(many["counts"] > 0) and np.all(many["counts"].sum(axis=1) == len(one["gid"]))
+    for name in ("x", "y", "vx", "vy", "rho"):
+        assert np.max(np.abs(one[name] - many[name])) <= 1e-9 * np.max(np.abs(one[name])), name
+
+
+def test_an_empty_middle_rank_and_a_slab_narrower_than_the_halo_keep_the_one_rank_particles(tmp_path, one_and_two):
+    one, _ = one_and_two
+    # the water starts in x < 0.1 m: slab 1 is empty, slab 2 (0.05-0.055 m) narrower than the halo's reach
+    # (2h + dx / 4 = 8.6 mm), so ranks 0 and 3 exchange halo rows directly
+    case = merged(DAM_BREAK, parallel={"cuts": [0.05, 0.05, 0.055], "rebalance_interval": 0})
+    four = run_steps(tmp_path, 4, case)
+    assert np.all(four["counts"][:, 1] == 0) and np.all(four["counts"][:, 2] > 0)
+    for name in ("x", "y", "vx", "vy", "rho"):
+        assert np.max(np.abs(one[name] - four[name])) <= 1e-9 * np.max(np.abs(one[name])), name
+
+
+def test_a_four_rank_checkpoint_continues_on_three_ranks_as_the_run_without_a_stop(tmp_path):
+    case = tmp_path / "case.toml"
+    case.write_text(toml_text(merged(TANK, case={"name": "restart_4_3"}, geometry={"length": 0.4, "water_length": 0.1},
+                                     sph={"spacing": 0.004}, time={"end_time": 0.04},
+                                     parallel={"rebalance_interval": 25},
+                                     output={"diagnostics_interval": 0.005, "checkpoint_interval": 40,
+                                             "checkpoint_keep": 10})))
+    run_parsph(4, "run", case, "--out", tmp_path / "four", "--quiet")
+    checkpoints = sorted((tmp_path / "four" / "checkpoints").glob("checkpoint_*.h5"))
+    assert len(checkpoints) >= 2
+    middle = checkpoints[len(checkpoints) // 2]
+    run_parsph(3, "restart", middle, "--out", tmp_path / "three", "--quiet")
+    whole = np.genfromtxt(tmp_path / "four" / "diagnostics.csv", delimiter=",", names=True)
+    continued = np.genfromtxt(tmp_path / "three" / "diagnostics.csv", delimiter=",", names=True)
+    assert continued["t"][-1] == pytest.approx(0.04) and whole["t"][-1] == pytest.approx(0.04)
+    assert json.loads((tmp_path / "three" / "run.json").read_text())["ranks"] == 3
+    for name in ("mass", "kinetic_energy", "potential_energy", "front_x", "n_water"):
+        assert continued[name][-1] == pytest.approx(whole[name][-1], rel=1e-9, abs=1e-12), name
+    assert whole["kinetic_energy"][-1] > 0.01 * whole["kinetic_energy"].max()
