@@ -76,8 +76,7 @@ def install_stop_handlers(sim):
 def build_plugins(case, out_dir, quiet, hdf5_mode):
     """The outputs of a run, in the order they act after a step (the checkpoint last, so it records them)."""
     from .gauges import Gauges
-    from .outputs import (BodyForces, Checkpoint, DiagnosticsCSV, ParticleOutput, Progress, RunRecord,
-                          SeriesHDF5)
+    from .outputs import BodyForces, Checkpoint, DiagnosticsCSV, ParticleOutput, Progress, RunRecord, SeriesHDF5
     o = case.output
     series = [DiagnosticsCSV(out_dir, o.diagnostics_interval)]
     forces = None

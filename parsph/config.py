@@ -53,8 +53,8 @@ class Key:
 
     def _kind_name(self):
         kinds = self.kind if isinstance(self.kind, tuple) else (self.kind,)
-        return " or ".join({float: "a number", int: "an integer", str: "a string", bool: "true/false", list: "a list"}.get(k, k.__name__)
-                           for k in kinds)
+        names = {float: "a number", int: "an integer", str: "a string", bool: "true/false", list: "a list"}
+        return " or ".join(names.get(k, k.__name__) for k in kinds)
 
 
 def _keys(*keys):

@@ -1,8 +1,7 @@
 """Virtual instruments: pressure probes, velocity meters and wave gauges, sampled into gauges.csv."""
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable
 
 import numpy as np
 

@@ -14,6 +14,7 @@ from mpi4py import MPI
 
 from . import __version__
 
+
 def choose_mode(requested="auto"):
     """'mpio' when h5py is an MPI build (or refuse it if asked for and impossible), else 'gather'."""
     parallel = bool(h5py.get_config().mpi)

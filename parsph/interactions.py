@@ -4,8 +4,7 @@ import math
 import numba
 import numpy as np
 
-from .formulas import (artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
-                       wall_repulsion)
+from .formulas import artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed, wall_repulsion
 from .neighbours import row_range, stencil
 from .particles import FLUID, WALL
 

@@ -17,7 +17,6 @@ from .neighbours import CellGrid
 from .particles import FIELDS, FLUID, GHOST, WALL, ParticleSet
 from .walls import Walls, count_ghosts, fill_ghosts, mirror_strain
 
-
 # steps between reorderings of the owned rows by cell: in 10 steps a particle moves a small fraction of a cell,
 # so the neighbour loops kept their speed (benchmark.py) while the reordering's cost fell tenfold
 SORT_INTERVAL = 10
@@ -123,7 +122,8 @@ class Simulation:
         else:
             pressure = np.zeros(n_water)
         everything = ParticleSet(n_water)
-        everything.add_owned(x=geo.water_x, y=geo.water_y, rho=tait_density(pressure, self.rho0, self.b_eos, self.gamma),
+        density = tait_density(pressure, self.rho0, self.b_eos, self.gamma)
+        everything.add_owned(x=geo.water_x, y=geo.water_y, rho=density,
                              p=pressure, m=np.full(n_water, self.rho0 * dx * dx), kind=FLUID, gid=np.arange(n_water))
         points, bodies, velocities = self.walls.virtual_particles(case.virtual_inset)
         everything.add_owned(x=points[:, 0], y=points[:, 1], vx=velocities[:, 0], vy=velocities[:, 1],

@@ -14,7 +14,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-
 from snapshots import Renderer, output_files, read_snapshot, views_for
 
 

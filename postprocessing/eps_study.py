@@ -26,7 +26,6 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
-
 from plot_forces import centred_average, summarise_forces
 from snapshots import girder_box, output_files, read_snapshot, zoom_bounds
 

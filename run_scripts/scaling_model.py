@@ -97,7 +97,8 @@ def main():
           f"Allreduce of 5 doubles {reduce_2 * 1e6:.2f} us; compute rate {args.rate / 1e6:.2f} M particle-steps/s "
           f"per core and a fixed {args.fixed_ms:.2f} ms a step (given)")
     # the paper's case, and the same flume ten times finer in particles (dx / sqrt(10))
-    cases = [("paper's 2.5 mm case", 98_786, 0.30, 0.0025), ("10 x: dx = 0.79 mm", 987_860, 0.30, 0.0025 / math.sqrt(10))]
+    cases = [("paper's 2.5 mm case", 98_786, 0.30, 0.0025),
+             ("10 x: dx = 0.79 mm", 987_860, 0.30, 0.0025 / math.sqrt(10))]
     networks = [("shared memory, measured", latency, bandwidth),
                 ("cluster, assumed", args.cluster_latency_us * 1e-6, args.cluster_bandwidth_gbs * 1e9)]
     print("| case | network | ranks | particles per rank | step [ms] | compute and fixed [ms] | communication [ms] | "
@@ -118,7 +119,8 @@ def main():
                       f"{p['halo_over_owned']:.2f} |")
     for name, n, depth, spacing in cases:
         rows = (depth / spacing) * 2.25
-        print(f"{name}: a slab of the full-depth reservoir holds at least {rows:.0f} particles (the halo's reach), so at "
+        print(f"{name}: a slab of the full-depth reservoir holds at least {rows:.0f} particles (the halo's reach), "
+              f"so at "
               f"most {n / rows:.0f} ranks keep two partners each")
 
 

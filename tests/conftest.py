@@ -3,9 +3,8 @@ import subprocess
 import sys
 
 import pytest
-from mpi4py import MPI
-
 from helpers import SMALL_FLUME, merged, toml_text
+from mpi4py import MPI
 
 
 @pytest.fixture

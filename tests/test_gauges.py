@@ -5,9 +5,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from helpers import TANK, merged, run_parsph, toml_text
 from mpi4py import MPI
 
-from helpers import TANK, merged, run_parsph, toml_text
 from parsph.config import validate
 from parsph.gauges import Gauges, water_depth
 from parsph.solver import Simulation
@@ -121,7 +121,8 @@ def test_drag_coefficient_rule_on_known_series():
     gauges.columns = ("t", "eta_wg", "eta_far", "u_vm", "v_vm")
     gauges.units = ("s", "m", "m", "m/s", "m/s")
     gauges.rows = np.column_stack([t, eta, np.zeros_like(t), u, np.zeros_like(t)]).tolist()
-    sim = SimpleNamespace(case=SimpleNamespace(geometry=SimpleNamespace(girder_x=1.5), sph=SimpleNamespace(spacing=0.01),
+    sim = SimpleNamespace(case=SimpleNamespace(geometry=SimpleNamespace(girder_x=1.5),
+                                               sph=SimpleNamespace(spacing=0.01),
                                                output=SimpleNamespace(average_window=0.1)), rho0=1000.0)
     drag = gauges.drag_coefficient(sim)
     assert drag["wave_gauge"] == "wg" and drag["bore_arrival_time"] == pytest.approx(0.1)

@@ -1,13 +1,12 @@
 """The girder case: buoyancy of a girder in still water, the lifting gate, and the bore's load history."""
 import json
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import small_flume, tank_case
+
 from parsph.particles import WALL
 from parsph.solver import Simulation
 

@@ -5,7 +5,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import TANK, merged, mpirun, run_parsph, toml_text
 
 pytestmark = pytest.mark.mpi

@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
-
 from helpers import SMALL_FLUME
+from PIL import Image
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "postprocessing"))
@@ -28,7 +27,6 @@ import report  # noqa: E402
 import snapshots  # noqa: E402
 
 from parsph.config import CaseError, validate  # noqa: E402
-
 
 GEOMETRY = {**SMALL_FLUME["geometry"], "girder": True}
 
@@ -314,7 +312,8 @@ def test_eps_study_measures_agree_with_the_run_files(run_dir, tmp_path, capsys):
     assert f"| drag_peak | {row['drag_peak']:.4g} | 0 |" in spread
     eps_study.main(["forces", str(run_dir), "--out", str(tmp_path / "eps")])
     eps_study.main(["snapshots", str(run_dir), str(run_dir), "--time", "0.6", "--out", str(tmp_path / "snap.png")])
-    eps_study.main(["convergence", "--literal", str(run_dir), "--scaled", str(run_dir), "--out", str(tmp_path / "c.png")])
+    eps_study.main(["convergence", "--literal", str(run_dir), "--scaled", str(run_dir),
+                    "--out", str(tmp_path / "c.png")])
     for name in ("eps_drag.png", "eps_lift.png", "snap.png", "c.png"):
         assert_picture(tmp_path / name)
 

@@ -3,8 +3,8 @@ import json
 
 import numpy as np
 import pytest
-
 from helpers import tank_case
+
 from parsph.interactions import particle_factors, pass_one, pass_two
 from parsph.neighbours import CellGrid
 from parsph.outputs import DiagnosticsCSV, RunRecord

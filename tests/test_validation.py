@@ -7,11 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import MARTIN_MOYCE_A, martin_moyce_case, tank_case
 
 from parsph.outputs import Plugin
 from parsph.solver import Simulation
-
-from helpers import MARTIN_MOYCE_A, martin_moyce_case, tank_case
 
 VALIDATION = Path(__file__).resolve().parents[1] / "docs" / "validation" / "data"
 G = 9.81

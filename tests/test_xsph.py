@@ -3,8 +3,8 @@ import json
 
 import numpy as np
 import pytest
+from helpers import TANK, merged, tank_case
 
-from helpers import merged, tank_case, TANK
 from parsph.config import CaseError, validate
 from parsph.integrator import smooth_velocity
 from parsph.interactions import pass_one
@@ -106,8 +106,9 @@ def test_a_smoothing_that_would_replace_the_flow_is_refused():
 
 
 def test_run_json_records_the_rule_and_the_eps_applied(tmp_path):
-    from parsph.outputs import RunRecord
     from mpi4py import MPI
+
+    from parsph.outputs import RunRecord
     case = tank_case(sph={"spacing": 0.01}, time={"end_time": 0.002, "dt": 4.0e-5})
     record = RunRecord(tmp_path)
     sim = Simulation(case, MPI.COMM_WORLD, [record])
