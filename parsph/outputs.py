@@ -12,6 +12,7 @@ import numpy as np
 
 from . import __version__
 from .hdf5io import file_attributes, temporary_name, write_particles
+from .xdmf import write_run_collections
 
 log = logging.getLogger("parsph")
 
@@ -244,8 +245,6 @@ class ParticleOutput(Plugin):
         self.index += 1
         if sim.domain.rank == 0:
             self.entries.append((sim.time, str(path.relative_to(self.out_dir))))
-            from .xdmf import write_run_collections
-            self.layouts.pop(str(path), None)  # a restart in the same folder rewrites the files after its checkpoint
             write_run_collections(self.out_dir, self.entries, self.layouts)
             if self.vtk:
                 from .vtk import export_step, write_run_series

@@ -78,12 +78,16 @@ def write_series(path, entries):
 
 
 def export_run(run_dir):
-    """VTK files and both .pvd series for every complete particle file of a run; returns the step count."""
+    """VTK files and both .pvd series for every complete particle file of a run, and its XDMF collections again
+    (particles.xdmf, walls.xdmf); returns the step count."""
+    from .xdmf import write_run_collections
     run_dir = Path(run_dir)
     files = sorted((run_dir / "particles").glob("particles_*.h5"))
     if not files:
         raise FileNotFoundError(f"{run_dir}: no particle files in {run_dir / 'particles'} (is [output] "
                                 f"particles_interval 0?)")
-    write_run_series(run_dir, [(export_step(f, run_dir), f) for f in files])
+    steps = [(export_step(f, run_dir), f) for f in files]
+    write_run_series(run_dir, steps)
+    write_run_collections(run_dir, steps)
     return len(files)
 

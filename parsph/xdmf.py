@@ -1,4 +1,4 @@
-"""XDMF descriptions of a run's particle files (particles.xdmf, walls.xdmf), so ParaView reads the HDF5 files directly."""
+"""XDMF descriptions of a run's particle files (particles.xdmf, walls.xdmf): ParaView reads the HDF5 files directly."""
 import os
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
@@ -77,7 +77,11 @@ def particle_grid(collection, time, h5_ref, layout):
 
 def wall_grid(collection, time, h5_ref, layout):
     """One output's wall segments as 2-point polylines: the points are all starts, then all ends, so segment i is
-    (i, n + i); that connectivity is written inline (a few dozen numbers), the coordinates come from the file."""
+    (i, n + i); that connectivity is written inline (a few dozen numbers), the coordinates come from the file.
+
+    ParaView logs "Cannot find DataItem element in geometry xml, no caching possible" for a geometry made by a
+    Function; the walls are read all the same (it only keeps them from being cached between time steps).
+    """
     n = layout["walls/body"][0][0]
     grid = _step_grid(collection, "walls", time)
     topology = ElementTree.SubElement(grid, "Topology", TopologyType="Polyline", NumberOfElements=str(n),

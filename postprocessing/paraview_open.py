@@ -1,8 +1,9 @@
-"""Open a run in ParaView: particles.pvd (water coloured by speed) and walls.pvd (lines); optionally a screenshot.
+"""Open a run in ParaView: particles.pvd or .xdmf (water coloured by speed) and walls (lines); optionally a screenshot.
 
 For ParaView's own Python (paraview.simple), not the venv:
     PATH=/usr/bin:/bin pvbatch  postprocessing/paraview_open.py RUN_DIR [--time T] [--view flume|girder]
                                 [--screenshot out.png] [--size 1600 600] [--vmax M_PER_S] [--state run.pvsm]
+                                [--xdmf]
     PATH=/usr/bin:/bin pvbatch  postprocessing/paraview_open.py RUN_DIR --count    # water per output, no view
     PATH=/usr/bin:/bin pvpython postprocessing/paraview_open.py RUN_DIR      # interactive window
     paraview --state=run.pvsm                                               # the GUI, after --state
@@ -10,7 +11,9 @@ The water is the particles with kind == 0 (a Threshold on the point array `kind`
 coloured by the point array `speed` (Jet, 0 to --vmax or the data's range, colour bar "speed [m/s]");
 the walls are the line cells of walls.pvd in black. --time picks the output nearest that time (default:
 the first). --view girder centres a 2-D view on the girder (from run.json's geometry) instead of the
-whole flume. Reads only the run's output files.
+whole flume. --xdmf reads the HDF5 particle files through particles.xdmf and walls.xdmf instead of the VTK
+files (the same arrays); that is also what happens when the run has no particles.pvd ([output] vtk = false).
+Reads only the run's output files.
 
 Tested with Debian's ParaView 5.11 (pvbatch), which renders through X only: on a headless machine run
 it under xvfb-run (as the tests do), or use a ParaView built with EGL/OSMesa.
@@ -61,12 +64,27 @@ def girder_window(run_dir, margin=None):
     return 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (y1 - y0), (x1 - x0) / (y1 - y0)
 
 
-def open_sources(run_dir):
-    """The readers of particles.pvd and walls.pvd and the water (kind == 0) of the particles; their times."""
-    particles = pvs.OpenDataFile(os.path.join(run_dir, "particles.pvd"))
-    walls = pvs.OpenDataFile(os.path.join(run_dir, "walls.pvd"))
-    if particles is None or walls is None:
-        raise SystemExit(f"{run_dir}: cannot open particles.pvd / walls.pvd")
+def open_readers(run_dir, xdmf=False):
+    """Readers of particles.pvd and walls.pvd, or of particles.xdmf and walls.xdmf when asked or without a .pvd."""
+    if not xdmf and os.path.exists(os.path.join(run_dir, "particles.pvd")):
+        particles = pvs.OpenDataFile(os.path.join(run_dir, "particles.pvd"))
+        walls = pvs.OpenDataFile(os.path.join(run_dir, "walls.pvd"))
+        if particles is None or walls is None:
+            raise SystemExit(f"{run_dir}: cannot open particles.pvd / walls.pvd")
+        return particles, walls
+    paths = [os.path.join(run_dir, name) for name in ("particles.xdmf", "walls.xdmf")]
+    missing = [path for path in paths if not os.path.exists(path)]
+    if missing:
+        raise SystemExit(f"{run_dir}: no {' or '.join(map(os.path.basename, missing))} (and no particles.pvd): "
+                         f"`parsph export {run_dir}` writes them from the particle files")
+    # the legacy XDMF reader by name: OpenDataFile would pick the Xdmf3 reader, which (ParaView 5.11) cannot read
+    # the X_Y geometry and Function items of these files (parsph/xdmf.py)
+    return tuple(pvs.XDMFReader(registrationName=os.path.basename(path), FileNames=[path]) for path in paths)
+
+
+def open_sources(run_dir, xdmf=False):
+    """The particle and wall readers (open_readers) and the water (kind == 0) of the particles; their times."""
+    particles, walls = open_readers(run_dir, xdmf)
     particles.UpdatePipelineInformation()
     times = list(particles.TimestepValues) if particles.TimestepValues else []
     water = pvs.Threshold(registrationName="water", Input=particles)
@@ -74,9 +92,9 @@ def open_sources(run_dir):
     return particles, water, walls, times
 
 
-def count_water(run_dir):
+def count_water(run_dir, xdmf=False):
     """[(time, water particles)] for every output: reads and filters only, renders nothing."""
-    _, water, _, times = open_sources(run_dir)
+    _, water, _, times = open_sources(run_dir, xdmf)
     counts = []
     for t in times or [0.0]:
         water.UpdatePipeline(t)
@@ -84,9 +102,9 @@ def count_water(run_dir):
     return counts
 
 
-def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0, size=(1800, 400)):
+def open_run(run_dir, time=None, view_name="flume", vmax=None, point_size=3.0, size=(1800, 400), xdmf=False):
     """Build the pipeline and the view; returns (view, time shown)."""
-    particles, water, walls, times = open_sources(run_dir)
+    particles, water, walls, times = open_sources(run_dir, xdmf)
 
     view = pvs.GetActiveViewOrCreate("RenderView")
     try:
@@ -178,15 +196,17 @@ def main(argv=None):
     parser.add_argument("--state", help="also save a ParaView state file (open with paraview --state=FILE)")
     parser.add_argument("--count", action="store_true",
                         help="only print the water particles of every output (no view: works without a display)")
+    parser.add_argument("--xdmf", action="store_true",
+                        help="read particles.xdmf and walls.xdmf (the HDF5 files) even when the .pvd series exist")
     args = parser.parse_args(argv)
     run_dir = os.path.abspath(args.run)
     if args.count:
-        for t, n in count_water(run_dir):
+        for t, n in count_water(run_dir, args.xdmf):
             print(f"t = {t:.9g} s: {n} water particles")
         return
     size = args.size or ([1800, 400] if args.view == "flume" else [1200, 800])
     point_size = args.point_size or (3.0 if args.view == "flume" else 10.0)
-    view, shown = open_run(run_dir, args.time, args.view, args.vmax, point_size, size)
+    view, shown = open_run(run_dir, args.time, args.view, args.vmax, point_size, size, args.xdmf)
     if args.state:
         pvs.SaveState(args.state)
         print(args.state)

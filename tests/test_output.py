@@ -1,6 +1,7 @@
 """Particle files, VTK series, checkpoints and restarts, on two ranks where it matters."""
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -14,7 +15,7 @@ import pytest
 
 from helpers import TANK, merged, mpirun, parsph_command, run_parsph, toml_text
 from parsph import __version__
-from parsph.hdf5io import read_attrs, read_fields
+from parsph.hdf5io import read_attrs, read_fields, read_group
 
 pytestmark = pytest.mark.mpi
 
@@ -114,6 +115,8 @@ def test_export_rebuilds_the_vtk_files_from_the_hdf5_files(two_rank_run, tmp_pat
     assert (copy / "particles.pvd").read_text() == (two_rank_run / "particles.pvd").read_text()
     for original in (two_rank_run / "vtk").glob("*.vtu"):
         assert (copy / "vtk" / original.name).read_bytes() == original.read_bytes()
+    for collection in ("particles.xdmf", "walls.xdmf"):  # the run's own, rewritten at every output
+        assert (copy / collection).read_text() == (two_rank_run / collection).read_text()
 
 
 def test_paraview_itself_opens_the_run(two_rank_run):
@@ -130,6 +133,131 @@ def test_paraview_itself_opens_the_run(two_rank_run):
     assert seen["times"] == pytest.approx([read_attrs(f)["time"] for f in files], abs=1e-9)
     assert seen["points"] == [len(read_fields(f, ["x"])["x"]) for f in files]
     assert {"velocity", "speed", "pressure", "density", "kind", "gid"} <= set(seen["arrays"])
+
+
+def xdmf_steps(path):
+    """[(time, grid element)] of an XDMF temporal collection, and every HDF5 reference under it as
+    (file, dataset, dimensions)."""
+    collection = ElementTree.parse(path).getroot().find("Domain/Grid")
+    assert collection.get("GridType") == "Collection" and collection.get("CollectionType") == "Temporal"
+    steps = []
+    for grid in collection.findall("Grid"):
+        references = []
+        for item in grid.iter("DataItem"):
+            if item.get("Format") == "HDF":
+                file, dataset = item.text.strip().split(":/")
+                references.append((file, dataset, tuple(int(d) for d in item.get("Dimensions").split())))
+        steps.append((float(grid.find("Time").get("Value")), grid, references))
+    return steps
+
+
+def test_the_xdmf_collections_list_every_particle_file_with_its_time_and_sizes(two_rank_run):
+    files = sorted((two_rank_run / "particles").glob("particles_*.h5"))
+    particles, walls = xdmf_steps(two_rank_run / "particles.xdmf"), xdmf_steps(two_rank_run / "walls.xdmf")
+    assert len(particles) == len(walls) == len(files) == 6
+    for path, (step_time, grid, references), (wall_time, wall_grid, wall_references) in zip(files, particles, walls):
+        assert step_time == wall_time == read_attrs(path)["time"]  # the same float, not a rounding of it
+        assert {file for file, _, _ in references + wall_references} == {f"particles/{path.name}"}  # relative
+        with h5py.File(two_rank_run / references[0][0], "r") as f:
+            for _, dataset, dimensions in references + wall_references:
+                assert dimensions == f[dataset].shape, dataset
+            n, segments = len(f["x"]), len(f["walls/body"])
+        assert {dataset for _, dataset, _ in references} == {"x", "y", "vx", "vy", "p", "rho", "kind", "gid"}
+        topology = grid.find("Topology")
+        assert topology.get("TopologyType") == "Polyvertex" and int(topology.get("NumberOfElements")) == n
+        assert grid.find("Geometry").get("GeometryType") == "X_Y"
+        assert [a.get("Name") for a in grid.findall("Attribute")] == ["velocity", "speed", "pressure", "density",
+                                                                      "kind", "gid"]
+        topology = wall_grid.find("Topology")
+        assert topology.get("TopologyType") == "Polyline" and int(topology.get("NumberOfElements")) == segments
+        connectivity = [int(v) for v in topology.find("DataItem").text.split()]
+        assert connectivity == [v for i in range(segments) for v in (i, segments + i)]
+
+
+def test_paraview_reads_the_hdf5_files_through_the_xdmf_collections_of_a_moved_run(two_rank_run, tmp_path):
+    pvbatch = shutil.which("pvbatch", path="/usr/bin:/bin")
+    if pvbatch is None:
+        pytest.skip("ParaView's pvbatch is not installed (Debian: apt-get install paraview python3-paraview; "
+                    ".ci/run installs it)")
+    moved = tmp_path / "moved run"  # the paths in the collections are relative: a copied folder still opens
+    shutil.copytree(two_rank_run / "particles", moved / "particles")
+    for collection in ("particles.xdmf", "walls.xdmf"):
+        shutil.copy(two_rank_run / collection, moved)
+    script = Path(__file__).parent / "paraview_reads_xdmf.py"
+    done = subprocess.run([pvbatch, str(script), str(moved)], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PATH": "/usr/bin:/bin"}, cwd="/")
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout.strip().splitlines()[-1])
+    files = sorted((moved / "particles").glob("particles_*.h5"))
+    assert [s["time"] for s in seen["particles"]] == [read_attrs(f)["time"] for f in files]
+    assert [s["time"] for s in seen["walls"]] == [read_attrs(f)["time"] for f in files]
+    moving = 0
+    for path, particles, walls in zip(files, seen["particles"], seen["walls"]):
+        fields = read_fields(path)
+        n = len(fields["x"])
+        assert particles["points"] == particles["cells"] == n and particles["cell_points"] == [1]
+        assert particles["bounds"] == pytest.approx([fields["x"].min(), fields["x"].max(), fields["y"].min(),
+                                                     fields["y"].max(), 0.0, 0.0], abs=1e-15)
+        arrays = particles["point_arrays"]
+        expected = {"speed": [np.hypot(fields["vx"], fields["vy"])], "pressure": [fields["p"]],
+                    "density": [fields["rho"]], "kind": [fields["kind"]], "gid": [fields["gid"]],
+                    "velocity": [fields["vx"], fields["vy"], np.zeros(n)]}
+        assert set(arrays) == set(expected)
+        for name, components in expected.items():
+            assert arrays[name]["components"] == len(components), name
+            for c, values in enumerate(components):
+                assert arrays[name]["range"][c] == pytest.approx([values.min(), values.max()], rel=1e-12,
+                                                                 abs=1e-300), name
+                assert arrays[name]["sum"][c] == pytest.approx(values.astype(float).sum(), rel=1e-9, abs=1e-12), name
+        moving += arrays["speed"]["range"][0][1] > 0
+        wall = read_group(path, "walls")
+        segments = len(wall["body"])
+        assert walls["cells"] == segments and walls["points"] == 2 * segments and walls["cell_points"] == [2]
+        corners = np.vstack([wall["start"], wall["end"]])
+        assert walls["bounds"] == pytest.approx([corners[:, 0].min(), corners[:, 0].max(), corners[:, 1].min(),
+                                                 corners[:, 1].max(), 0.0, 0.0], abs=1e-15)
+        assert walls["cell_arrays"]["body"]["range"][0] == [wall["body"].min(), wall["body"].max()]
+    assert moving >= 5  # the dam break: every output after the first has moving water, so the arrays change
+
+
+def test_paraview_open_counts_the_water_through_the_xdmf_collections(two_rank_run, tmp_path):
+    pvbatch = shutil.which("pvbatch", path="/usr/bin:/bin")
+    if pvbatch is None:
+        pytest.skip("ParaView's pvbatch is not installed (Debian: apt-get install paraview python3-paraview; "
+                    ".ci/run installs it)")
+    hdf5_only = tmp_path / "hdf5 only"  # what a run with [output] vtk = false leaves: no .pvd
+    shutil.copytree(two_rank_run / "particles", hdf5_only / "particles")
+    for collection in ("particles.xdmf", "walls.xdmf"):
+        shutil.copy(two_rank_run / collection, hdf5_only)
+    files = sorted((two_rank_run / "particles").glob("particles_*.h5"))
+    expected = [(read_attrs(f)["time"], int(np.count_nonzero(read_fields(f, ["kind"])["kind"] == 0))) for f in files]
+    script = Path(__file__).parents[1] / "postprocessing" / "paraview_open.py"
+    for arguments in ([two_rank_run, "--xdmf"], [hdf5_only]):  # asked for, and the fallback without a .pvd
+        done = subprocess.run([pvbatch, str(script), *map(str, arguments), "--count"], capture_output=True,
+                              text=True, timeout=300, env={**os.environ, "PATH": "/usr/bin:/bin"})
+        assert done.returncode == 0, done.stderr
+        counts = [(float(t), int(n)) for t, n in re.findall(r"t = (\S+) s: (\d+) water", done.stdout)]
+        assert [n for _, n in counts] == [n for _, n in expected] and expected[0][1] > 0
+        assert [t for t, _ in counts] == pytest.approx([t for t, _ in expected], abs=1e-9)  # printed with 9 digits
+
+
+def test_the_xdmf_collection_of_a_restarted_run_keeps_the_files_before_its_checkpoint(tmp_path):
+    # one rank, 150 particles, vtk off: the XDMF collections are then a run's only way into ParaView
+    case = write_case(tmp_path, merged(TANK, geometry={"water_length": 0.1}, sph={"spacing": 0.01},
+                                       time={"end_time": 0.02}, output={
+                                           "particles_interval": 0.005, "checkpoint_interval": 50,
+                                           "checkpoint_keep": 10, "vtk": False}))
+    out = tmp_path / "out"
+    run_parsph(1, "run", case, "--out", out, "--quiet")
+    assert not (out / "particles.pvd").exists()
+    whole = (out / "particles.xdmf").read_text(), (out / "walls.xdmf").read_text()
+    files = sorted((out / "particles").glob("particles_*.h5"))
+    assert [t for t, _, _ in xdmf_steps(out / "particles.xdmf")] == [read_attrs(f)["time"] for f in files]
+    first = sorted((out / "checkpoints").glob("checkpoint_*.h5"))[0]
+    assert 0.005 < read_attrs(first)["time"] < 0.01  # two particle files before it, three after
+    run_parsph(1, "restart", first, "--quiet")
+    assert ((out / "particles.xdmf").read_text(), (out / "walls.xdmf").read_text()) == whole
+    assert not list(out.glob("*.tmp"))
 
 
 def start_run(args, **popen):
