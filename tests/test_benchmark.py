@@ -9,6 +9,8 @@ import pytest
 
 BENCHMARK = Path(__file__).resolve().parents[1] / "run_scripts" / "benchmark.py"
 
+pytestmark = [pytest.mark.mpi, pytest.mark.slow]
+
 
 def test_the_benchmark_reports_rates_pairs_neighbours_memory_and_every_phase_on_one_and_two_ranks():
     run = subprocess.run([sys.executable, str(BENCHMARK), "--ranks", "1", "2", "--water", "2000", "--steps", "5",

@@ -10,6 +10,7 @@ from helpers import small_flume, tank_case
 from parsph.particles import WALL
 from parsph.solver import Simulation
 
+pytestmark = pytest.mark.slow
 G = 9.81
 
 

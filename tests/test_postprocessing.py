@@ -28,6 +28,7 @@ import snapshots  # noqa: E402
 
 from parsph.config import CaseError, validate  # noqa: E402
 
+pytestmark = pytest.mark.slow
 GEOMETRY = {**SMALL_FLUME["geometry"], "girder": True}
 
 

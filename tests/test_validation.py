@@ -12,6 +12,7 @@ from helpers import MARTIN_MOYCE_A, martin_moyce_case, tank_case
 from parsph.outputs import Plugin
 from parsph.solver import Simulation
 
+pytestmark = pytest.mark.slow
 VALIDATION = Path(__file__).resolve().parents[1] / "docs" / "validation" / "data"
 G = 9.81
 
