@@ -97,6 +97,12 @@ SCHEMA = {
             "to this fraction of a spacing in x and y (seeded by jitter_seed): runs that differ by round-off, for "
             "spread studies", non_negative=True),
         Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
+        Key("density_diffusion", str, "none", "", "a diffusion term in the continuity equation (5), delta h c0 "
+            "times a Laplacian of the density over the water neighbours: 'none', the paper's; 'molteni' (Molteni & "
+            "Colagrossi 2009); 'fourtakas', the same with each particle's hydrostatic density below the initial "
+            "surface taken out first (Fourtakas et al. 2019), so a hydrostatic column feels none",
+            choices=("none", "molteni", "fourtakas")),
+        Key("density_diffusion_delta", float, 0.1, "-", "delta of the density diffusion term", non_negative=True),
         Key("ghost_kappa", float, 2.0, "-", "ghosts mirror water within kappa*h of a wall", positive=True),
         Key("wall_layout", str, "paper", "", "'paper': virtual particles on the wall surface, water from one "
             "spacing off it; 'surface_fitted': virtual particles half a spacing inside the solid, water from half a "

@@ -82,6 +82,7 @@ def tait_coefficient(rho0, gravity, height, gamma):
     return 200.0 * rho0 * gravity * height / gamma
 
 
+@inline
 def tait_density(pressure, rho0, b, gamma):
-    """Inverse of the Tait equation: the density that carries `pressure`."""
+    """Inverse of the Tait equation: the density that carries `pressure` (a number or an array)."""
     return rho0 * (1.0 + pressure / b) ** (1.0 / gamma)

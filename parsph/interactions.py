@@ -11,13 +11,18 @@ from .particles import FLUID, WALL
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, order, ncx, ncy, span,
-             drho, sxx, sxy, syy, xsph_x, xsph_y, n_neigh, listed, n_listed):
+             drho, sxx, sxy, syy, xsph_x, xsph_y, n_neigh, listed, n_listed, diffusion, rho_diffused):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
     `targets`.
 
     G^ab = sum_j (m_j/rho_j) (v_j - v_i)^b dW_ij/dx_i^a gives the continuity equation (5),
     drho_i = -rho_i tr(G), and the strain rate (7), S = G + G^T - (2/3) tr(G) I. The XSPH sum (13)
     sum_j m_j / rho_ij (v_j - v_i) W_ij is returned without its factor eps.
+
+    With `diffusion` = 2 delta h c0 > 0, drho_i gains the density diffusion
+    diffusion * sum_j (m_j/rho_j) (f_i - f_j) (dW/dr)_ij / r_ij over water and ghost neighbours j, with f = rho_diffused
+    (the density, or its part above the hydrostatic): 2 sum_j V_j (f_i - f_j) x_ij . grad W_ij / r_ij^2 is
+    the SPH Laplacian of f, and its pair terms are antisymmetric, so sum_i V_i drho_i is unchanged.
 
     The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
     2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their
@@ -40,6 +45,8 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
         vxi = vx[i]
         vyi = vy[i]
         rhoi = rho[i]
+        fi = rho_diffused[i]
+        laplacian = 0.0
         gxx = 0.0
         gxy = 0.0
         gyx = 0.0
@@ -69,6 +76,8 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
                 dvx = vx[j] - vxi
                 dvy = vy[j] - vyi
                 f = kernel_dwdr(r, h, norm) / r * m[j] / rho[j]
+                if diffusion > 0.0:
+                    laplacian += (fi - rho_diffused[j]) * f
                 wx = f * dx
                 wy = f * dy
                 gxx += dvx * wx
@@ -79,7 +88,7 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
                 sx += w * dvx
                 sy += w * dvy
         div = gxx + gyy
-        drho[i] = -rhoi * div
+        drho[i] = -rhoi * div + diffusion * laplacian
         sxx[i] = 2.0 * gxx - 2.0 / 3.0 * div
         syy[i] = 2.0 * gyy - 2.0 / 3.0 * div
         sxy[i] = gxy + gyx

@@ -33,6 +33,14 @@ def equation_of_state(n, kind, rho, p, rho0, b, gamma):
             p[i] = tait_pressure(rho[i], rho0, b, gamma)
 
 
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def dynamic_density(n, kind, y, rho, rho0, b, gamma, gravity, surface, out):
+    """Each water particle's density less the hydrostatic density at its height below `surface` (Tait)."""
+    for i in numba.prange(n):
+        if kind[i] == FLUID:
+            out[i] = rho[i] - tait_density(rho0 * gravity * (surface - y[i]), rho0, b, gamma)
+
+
 @numba.njit(cache=True)
 def water_extremes(n, kind, vx, vy, rho, ax, ay, rho0):
     """Largest speed^2, smallest and largest density (rho0 if larger / smaller) and largest acceleration^2
@@ -65,6 +73,7 @@ class Simulation:
         self.plugins = list(plugins)
         geo = geometry.build(case)
         self.box = geo.box
+        self.surface_height = geo.surface_height
         # a wide halo holds every neighbour of the halo rows that owned rows read, so their strain is computed here
         self.wide_halo = case.parallel.strain_halo == "wide"
         halo_depth = (4.0 if self.wide_halo else 2.0) * case.smoothing_length
@@ -227,6 +236,8 @@ class Simulation:
             self.domain.exchange_halo(P)
         with self.phase("ghosts"):
             self.make_ghosts()
+        with self.phase("pressure"):
+            self.rho_diffused = self.diffused_density()
         n = P.n_total
         with self.phase("neighbour search"):
             g.build(P.x, P.y, n, P.kind, WALL)
@@ -277,9 +288,27 @@ class Simulation:
         """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
         P = self.particles
         g = self.grid
-        pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, self.case.sph.spacing, g.cell_of,
+        s = self.case.sph
+        diffusion = (2.0 * s.density_diffusion_delta * self.h * self.case.sound_speed
+                     if s.density_diffusion != "none" else 0.0)
+        pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, s.spacing, g.cell_of,
                  g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
-                 P.n_neigh, listed, n_listed)
+                 P.n_neigh, listed, n_listed, diffusion, self.rho_diffused)
+
+    def diffused_density(self):
+        """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or
+        its part above the hydrostatic ('fourtakas'). A ghost carries its parent's, so nothing diffuses through
+        a wall, and the flux from a particle to a ghost of another is the opposite of the one from that other
+        to the first's ghost: the mirror pairs cancel in the water's sum."""
+        P = self.particles
+        if self.case.sph.density_diffusion != "fourtakas":
+            return P.rho
+        n_sources, n = P.n_owned + P.n_halo, P.n_total
+        out = self.buffer("rho_dynamic", n)
+        dynamic_density(n_sources, P.kind, P.y, P.rho, self.rho0, self.b_eos, self.gamma, self.case.fluid.gravity,
+                        self.surface_height, out)
+        out[n_sources:n] = out[self.ghost_parent[n_sources:n]]
+        return out
 
     def make_ghosts(self):
         """Mirror every water particle (owned and halo) within kappa h of a wall line across that line."""

@@ -5,7 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from parsph.config import validate
+from parsph.interactions import pass_one
+from parsph.neighbours import CellGrid
+from parsph.particles import FLUID
 
 MARTIN_MOYCE_A = 0.05715  # m, column width a of Martin & Moyce (1952), n^2 = 2
 
@@ -92,3 +97,30 @@ def run_parsph(ranks, *args, timeout=600):
     done = subprocess.run(parsph_command(ranks, *args), capture_output=True, text=True, timeout=timeout)
     assert done.returncode == 0, done.stderr
     return done
+
+
+def disordered_block(seed, dx=0.005, h_over_dx=1.0, side=24):
+    """A lattice of water, jittered by a third of a spacing, with random velocities and densities."""
+    rng = np.random.default_rng(seed)
+    ix, iy = np.meshgrid(np.arange(side), np.arange(side))
+    x = (ix.ravel() + rng.uniform(-0.33, 0.33, side * side)) * dx
+    y = (iy.ravel() + rng.uniform(-0.33, 0.33, side * side)) * dx
+    n = len(x)
+    vx, vy = rng.normal(0.0, 1.0, n), rng.normal(0.0, 1.0, n)
+    rho = 1000.0 * (1.0 + rng.uniform(-0.01, 0.01, n))
+    m = 1000.0 * dx * dx * (1.0 + rng.uniform(-0.05, 0.05, n))
+    return x, y, vx, vy, rho, m, h_over_dx * dx
+
+
+def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None):
+    """Pass 1's outputs (drho, strain rates, XSPH sums) for water particles with no wall anywhere near."""
+    n = len(x)
+    grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h)
+    grid.build(x, y, n)
+    out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y")}
+    listed, n_listed, n_neigh = np.zeros((n, 64), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32)
+    pass_one(np.arange(n), x, y, vx, vy, rho, m, np.full(n, FLUID, np.int8), h, h, grid.cell_of, grid.cell_start,
+             grid.order, grid.ncx, grid.ncy, grid.span, out["drho"], out["sxx"], out["sxy"], out["syy"],
+             out["xsph_x"], out["xsph_y"], n_neigh, listed, n_listed, diffusion,
+             rho if rho_diffused is None else rho_diffused)
+    return out
