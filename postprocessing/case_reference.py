@@ -44,8 +44,8 @@ def _allowed(key):
         text += ", > 0"
     elif key.non_negative:
         text += ", >= 0"
-    if list in kinds:
-        text += ", increasing"
+    if key.ascending:
+        text += ", not decreasing"
     return text
 
 
