@@ -97,6 +97,9 @@ SCHEMA = {
             "to this fraction of a spacing in x and y (seeded by jitter_seed): runs that differ by round-off, for "
             "spread studies", non_negative=True),
         Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
+        Key("scheme", str, "paper", "", "'paper': the paper's method, every key below at its default; 'modern': "
+            "density_diffusion = 'fourtakas' and wall_layout = 'surface_fitted' unless the case sets them (README, "
+            "Schemes)", choices=("paper", "modern")),
         Key("density_diffusion", str, "none", "", "a diffusion term in the continuity equation (5), delta h c0 "
             "times a Laplacian of the density over the water neighbours: 'none', the paper's; 'molteni' (Molteni & "
             "Colagrossi 2009); 'fourtakas', the same with each particle's hydrostatic density below the initial "
@@ -374,8 +377,15 @@ def _resolve_gauges(tables, source):
     return tuple(gauges)
 
 
+# what [sph] scheme sets, for the keys a case leaves out
+SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted"}}
+
+
 def validate(raw, source="<case>"):
     """Validate a case as nested dicts (as read from TOML) and resolve its defaults."""
+    sph = raw.get("sph")
+    if isinstance(sph, dict) and sph.get("scheme") in SCHEMES:
+        raw = {**raw, "sph": {**SCHEMES[sph["scheme"]], **sph}}
     for section in raw:
         if section not in SCHEMA and section not in ("geometry", "gauges"):
             raise CaseError(f"{source}: unknown section [{section}]; known: geometry, {', '.join(SCHEMA)}, gauges")

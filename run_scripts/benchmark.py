@@ -31,13 +31,14 @@ PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exch
           "sort by cell", "integration", "pressure", "reductions")
 
 
-def dam_break_case(n_water, h_over_dx, strain_halo="exchange"):
-    """Water block 2:1 (length:height) of about n_water particles in a tank four times its length."""
-    from parsph.config import validate
+def dam_break_case(n_water, h_over_dx, strain_halo="exchange", overrides=()):
+    """Water block 2:1 (length:height) of about n_water particles in a tank four times its length, with
+    'section.key=value' overrides (e.g. sph.density_diffusion="fourtakas")."""
+    from parsph.config import parse_override, validate
     height = 0.25
     length = 2 * height
     spacing = math.sqrt(length * height / n_water)
-    return validate({
+    raw = {
         "case": {"name": "benchmark"},
         "geometry": {"type": "tank", "length": 4 * length, "wall_height": 2 * height, "water_length": length,
                      "water_height": height},
@@ -45,7 +46,11 @@ def dam_break_case(n_water, h_over_dx, strain_halo="exchange"):
         "time": {"end_time": 10.0},
         "parallel": {"rebalance_interval": 50, "strain_halo": strain_halo},
         "output": {"progress": False},
-    }, "<benchmark>")
+    }
+    for text in overrides:
+        section, key, value = parse_override(text)
+        raw.setdefault(section, {})[key] = value
+    return validate(raw, "<benchmark>")
 
 
 def rss_bytes():
@@ -64,12 +69,12 @@ def measure(args):
     # gives one core while the others are busy too
     comm = MPI.COMM_SELF if args.independent else MPI.COMM_WORLD
     threads = configure_threads(MPI.COMM_WORLD, args.threads)
-    warm_up = Simulation(dam_break_case(2000, args.h_over_dx, args.strain_halo), comm)
+    warm_up = Simulation(dam_break_case(2000, args.h_over_dx, args.strain_halo, args.set), comm)
     for _ in range(3):
         warm_up.step(warm_up.next_dt())
     del warm_up
     rss_before = rss_bytes()
-    case = dam_break_case(args.water, args.h_over_dx, args.strain_halo)
+    case = dam_break_case(args.water, args.h_over_dx, args.strain_halo, args.set)
     started = time.perf_counter()
     sim = Simulation(case, comm)
     first = time.perf_counter() - started
@@ -265,7 +270,7 @@ def main():
     parser.add_argument("--checkpoint", help="with --case: start from this checkpoint of the case (a flowing state)")
     parser.add_argument("--span", type=float, default=0.02, help="with --case: seconds of flow to time")
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                        help="with --case: override a case-file value (repeatable)")
+                        help="override a value of the case (repeatable): the dam break's or --case's")
     parser.add_argument("--json", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case or args.checkpoint:
@@ -289,6 +294,7 @@ def main():
                                "--h-over-dx", str(args.h_over_dx), "--threads", str(args.threads),
                                "--strain-halo", args.strain_halo] + ["--io"] * args.io
                     command += ["--independent"] * args.independent
+                    command += [option for text in args.set for option in ("--set", text)]
                     subprocess.run(command, check=True)
                     results.append(json.loads(out.read_text()))
                 report(results[-1])

@@ -1,11 +1,15 @@
-"""Validation of the core solver at finer resolution than CI: hydrostatic tank, buoyancy of a girder, Martin & Moyce.
+"""Validation of the core solver at finer resolution than CI: hydrostatic tank, buoyancy of a girder, Martin & Moyce,
+Buchner's dam-break wall pressure.
 
 Runs each case through the Python API, prints the error figures and writes validation_*.png into `--out`.
 Usage: python run_scripts/validate_core.py [--out DIR] [--columns 20 40 80] [--xsph velocity|position]
-(`--xsph` sets [sph] xsph for every case: the paper's velocity smoothing, the default, or Monaghan's form.)
+                                           [--checks hydrostatic buoyancy martin_moyce buchner]
+(`--xsph` sets [sph] xsph for every case: the paper's velocity smoothing, the default, or Monaghan's form. The
+Buchner check runs both [sph] schemes, "paper" and "modern", side by side.)
 """
 import argparse
 import math
+import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +17,7 @@ import numpy as np
 from mpi4py import MPI
 
 from parsph.config import load_case
+from parsph.gauges import Gauges
 from parsph.outputs import Plugin
 from parsph.solver import Simulation
 
@@ -77,6 +82,34 @@ def dam_break(columns, h_over_dx, layout, xsph):
     return t * math.sqrt(2 * G / A), x / A
 
 
+def buchner(scheme, spacing, xsph):
+    """The wall probe's pressure of Buchner's dam break as (T, p / (rho g H)), T = t sqrt(g / H)."""
+    case = load_case(HERE / "dam_break_buchner.toml", [f'sph.scheme="{scheme}"', f"sph.spacing={spacing}",
+                                                       f'sph.xsph="{xsph}"', "output.progress=false"])
+    height = case.geometry.water_height
+    with tempfile.TemporaryDirectory() as folder:
+        Simulation(case, MPI.COMM_SELF, [Gauges(folder, case.gauges)]).run()
+        rows = np.genfromtxt(Path(folder) / "gauges.csv", delimiter=",", skip_header=1)
+    return rows[:, 0] * math.sqrt(G / height), np.nan_to_num(rows[:, 1]) / (case.fluid.rho0 * G * height)
+
+
+def running_mean(t, values, window):
+    """Centred running mean over `window` (in the units of t) of a uniformly sampled signal."""
+    n = max(1, int(round(window / (t[1] - t[0]))))
+    return np.convolve(values, np.ones(n) / n, mode="same")
+
+
+def pressure_measures(t, p, smoothed):
+    """Impact (first p > 0.3, above the digitised record's noise before it), the first peak of the smoothed signal
+    within 0.5 after impact, the plateau 3 < T < 5 (mean, and the raw signal's standard deviation over it relative
+    to its mean)."""
+    impact = t[np.argmax(p > 0.3)]
+    first = (t >= impact) & (t <= impact + 0.5)
+    plateau = (t > 3.0) & (t < 5.0)
+    mean = p[plateau].mean()
+    return impact, smoothed[first].max(), mean, p[plateau].std() / mean
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/validation")
@@ -84,9 +117,57 @@ def main():
     parser.add_argument("--h-over-dx", type=float, default=1.0)
     parser.add_argument("--layout", default="paper", help="[sph] wall_layout of the dam breaks")
     parser.add_argument("--xsph", default="velocity", choices=("velocity", "position"), help="[sph] xsph of every case")
+    checks = ("hydrostatic", "buoyancy", "martin_moyce", "buchner")
+    parser.add_argument("--checks", nargs="+", default=list(checks), choices=checks)
+    parser.add_argument("--buchner-spacing", type=float, default=0.005, help="spacing of Buchner's dam break [m]")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if "buchner" in args.checks:
+        validate_buchner(args, out)
+    if "hydrostatic" in args.checks:
+        validate_hydrostatic(args, out)
+    if "buoyancy" in args.checks:
+        validate_buoyancy(args)
+    if "martin_moyce" in args.checks:
+        validate_martin_moyce(args, out)
+
+
+def validate_buchner(args, out):
+    lines = (VALIDATION / "buchner2002_dam_break_wall_pressure.csv").read_text().splitlines()
+    rows = [line for line in lines if line and not line.startswith("#")][1:]  # comments, then the header
+    ref = np.array([[float(v) for v in row.split(",")] for row in rows])
+    ref = ref[np.argsort(ref[:, 0])]
+    t_ref, p_ref = ref[:, 0], ref[:, 1]
+    # the digitised curve is already smooth: its measures are read without a running mean
+    impact_ref, peak_ref, plateau_ref, _ = pressure_measures(t_ref, p_ref, p_ref)
+    window = 0.0025 * math.sqrt(G / 0.3)  # 2.5 ms in T
+    print(f"Buchner (2002) dam break, H = 0.3 m, dx = {args.buchner_spacing} m, probe 0.2 H up the downstream wall, "
+          f"xsph {args.xsph}; running mean {window:.4f} in T (2.5 ms)")
+    print(f"  experiment: impact T = {impact_ref:.3f}, first peak {peak_ref:.3f}, plateau 3 < T < 5 {plateau_ref:.3f}")
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for ax in axes:
+        ax.plot(t_ref, p_ref, "ko", ms=3, label="Buchner (2002)")
+    for ax, scheme in zip(axes, ("paper", "modern")):
+        t, p = buchner(scheme, args.buchner_spacing, args.xsph)
+        smoothed = running_mean(t, p, window)
+        impact, peak, plateau, noise = pressure_measures(t, p, smoothed)
+        print(f"  scheme {scheme:6s}: impact T = {impact:.3f} ({100 * (impact / impact_ref - 1):+.1f} %), first peak "
+              f"(2.5 ms mean) {peak:.3f} ({peak / peak_ref:.2f} x), raw maximum {p.max():.2f}, plateau {plateau:.3f} "
+              f"({100 * (plateau / plateau_ref - 1):+.1f} %), noise over the plateau (std / mean of the raw signal) "
+              f"{noise:.2f}")
+        ax.plot(t, p, color="0.7", lw=0.5, label=f"parsph, scheme {scheme}, raw")
+        ax.plot(t, smoothed, "C0", lw=1.2, label="2.5 ms running mean")
+        ax.set_ylim(-0.5, 3.0)
+        ax.set_ylabel(r"$p / \rho g H$")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[1].set_xlabel(r"T = t $\sqrt{g/H}$")
+    axes[1].set_xlim(0, 6)
+    fig.tight_layout()
+    fig.savefig(out / "validation_buchner.png", dpi=120)
+
+
+def validate_hydrostatic(args, out):
 
     fig, ax = plt.subplots(figsize=(5, 4))
     print(f"hydrostatic tank, 0.1 m of water, after 0.5 s, xsph {args.xsph}")
@@ -104,6 +185,8 @@ def main():
     fig.tight_layout()
     fig.savefig(out / "validation_hydrostatic.png", dpi=120)
 
+
+def validate_buoyancy(args):
     print(f"girder 0.10 x 0.03 m in still water, dx = 5 mm, mean over 0.4-0.6 s, xsph {args.xsph}")
     for layout in ("paper", "surface_fitted"):
         for water_height, submerged in ((0.15, 0.03), (0.065, 0.015)):
@@ -112,6 +195,8 @@ def main():
             print(f"  layout {layout:14s} water {water_height} m: lift / buoyancy {fy / weight:.3f}, "
                   f"drag / buoyancy {fx / weight:+.4f}")
 
+
+def validate_martin_moyce(args, out):
     ref = np.genfromtxt(VALIDATION / "martin_moyce1952_n2_2_front_table2.csv", delimiter=",", skip_header=5)
     t_ref, z_ref = ref[:, 0], ref[:, 1]
     window = (t_ref >= 1.0) & (t_ref <= 3.0)

@@ -196,3 +196,15 @@ def test_out_naming_a_file_is_refused(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and f"--out {taken}: is a file, not a folder" in done.stderr
     assert taken.read_text() == "a file"
+
+
+def test_the_modern_scheme_sets_density_diffusion_and_the_surface_fitted_wall_unless_the_case_says_otherwise():
+    from helpers import tank_case
+    paper = tank_case()
+    assert (paper.sph.scheme, paper.sph.density_diffusion, paper.sph.wall_layout) == ("paper", "none", "paper")
+    modern = tank_case(sph={"spacing": 0.005, "scheme": "modern"})
+    assert (modern.sph.density_diffusion, modern.sph.wall_layout) == ("fourtakas", "surface_fitted")
+    mixed = tank_case(sph={"spacing": 0.005, "scheme": "modern", "density_diffusion": "molteni"})
+    assert (mixed.sph.density_diffusion, mixed.sph.wall_layout) == ("molteni", "surface_fitted")
+    with pytest.raises(CaseError, match="scheme = 'newest'"):
+        tank_case(sph={"spacing": 0.005, "scheme": "newest"})
