@@ -150,9 +150,8 @@ SCHEMA = {
         Key("hdf5_mode", str, "auto", "", "how ranks write particle files: 'mpio' (collective, needs h5py built "
             "against MPI HDF5), 'gather' (through rank 0), or 'auto' (mpio when possible)",
             choices=("auto", "mpio", "gather")),
-        Key("vtk", bool, True, "", "also write VTK for ParaView at each particle file: each rank's piece and a "
-            "vtk/*.pvtu listing them, walls .vtu, the particles.pvd / walls.pvd series (particles.xdmf reads the "
-            "HDF5 files whatever this says; `parsph export RUN_DIR` makes .vtu files later)"),
+        Key("vtk", bool, True, "", "also write vtk/*.vtu and the particles.pvd / walls.pvd series at each particle "
+            "file (else `parsph export RUN_DIR` makes them later)"),
         Key("checkpoint_interval", int, 0, "steps", "write a checkpoint every this many steps; 0: never (a "
             "checkpoint is always written on SIGTERM or SIGINT)", non_negative=True),
         Key("checkpoint_minutes", float, 0.0, "min", "write a checkpoint every this many minutes of wall time; "
