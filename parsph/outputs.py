@@ -199,9 +199,8 @@ class SeriesHDF5(Plugin):
 
 class ParticleOutput(Plugin):
     """particles/particles_NNNNNN.h5 every `interval` (all ranks write, see parsph.hdf5io), the particles.xdmf and
-    walls.xdmf collections through which ParaView reads those files as a time series, and with `vtk` also the
-    ranks' pieces vtk/particles_NNNNNN_pRRRR.vtu, their list vtk/particles_NNNNNN.pvtu, vtk/walls_NNNNNN.vtu and
-    the particles.pvd and walls.pvd series (see parsph.vtk)."""
+    walls.xdmf collections through which ParaView reads those files as a time series, and with `vtk` also
+    vtk/*.vtu plus the particles.pvd and walls.pvd series."""
 
     FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
 
@@ -214,13 +213,10 @@ class ParticleOutput(Plugin):
         self.index = 0
         self.entries = []
         self.layouts = {}  # particle file -> its datasets' shapes, for the XDMF collections (parsph.xdmf)
-        self.vtk_files = {}  # particle file -> the VTK file particles.pvd lists for it (None: none), on rank 0
 
     def _make_folder(self, sim):
         if sim.domain.rank == 0:
             (self.out_dir / "particles").mkdir(exist_ok=True)
-            if self.vtk:
-                (self.out_dir / "vtk").mkdir(exist_ok=True)
         sim.domain.comm.Barrier()
 
     def start(self, sim):
@@ -244,44 +240,16 @@ class ParticleOutput(Plugin):
         active = w.active()
         walls = {"start": w.start[active], "end": w.end[active], "body": w.body[active],
                  "velocity": w.velocity[active], "body_names": json.dumps(w.bodies)}
-        fields = {name: P.owned(name) for name in self.FIELDS}
-        write_particles(path, sim.domain.comm, self.mode, fields,
+        write_particles(path, sim.domain.comm, self.mode, {name: P.owned(name) for name in self.FIELDS},
                         file_attributes(sim, output_index=self.index, hdf5_mode=self.mode), {"walls": walls})
         self.index += 1
-        if self.vtk:
-            self.write_vtk(sim.domain.comm, path, fields, walls)
         if sim.domain.rank == 0:
             self.entries.append((sim.time, str(path.relative_to(self.out_dir))))
             write_run_collections(self.out_dir, self.entries, self.layouts)
             if self.vtk:
-                from .vtk import write_run_series
-                write_run_series(self.out_dir, [(t, file, self._vtk_file(file)) for t, file in self.entries])
-
-    def write_vtk(self, comm, path, fields, walls):
-        """Every rank writes its owned particles (`fields`, in memory) as its piece of the particle file `path`,
-        then rank 0 the .pvtu listing them and the walls' .vtu. Collective: an empty rank writes an empty piece
-        (ParaView reads those). A rank that fails to write makes every rank raise, none is left waiting."""
-        from .vtk import finish_parallel_step, pvtu_path, write_piece
-        rank = comm.Get_rank()
-        try:
-            written, error = write_piece(fields, self.out_dir, path, rank), ""
-        except Exception as failure:  # reported by every rank below, instead of one rank leaving the collective
-            written, error = None, f"rank {rank}: {failure!r}"
-        outcomes = comm.allgather((written, error))
-        errors = [error for _, error in outcomes if error]
-        if errors:
-            raise OSError(f"the VTK pieces of {path.name} were not all written: " + "; ".join(errors))
-        if rank == 0:
-            finish_parallel_step(self.out_dir, path, written[1], [name for (name, _), _ in outcomes], walls)
-            self.vtk_files[str(path)] = pvtu_path(self.out_dir, path)
-
-    def _vtk_file(self, h5_path):
-        """What particles.pvd lists for a particle file (relative to the run folder): looked up once per file."""
-        from .vtk import particle_vtk_file
-        key = str(self.out_dir / h5_path)
-        if key not in self.vtk_files:
-            self.vtk_files[key] = particle_vtk_file(self.out_dir, h5_path)
-        return self.vtk_files[key]
+                from .vtk import export_step, write_run_series
+                export_step(path, self.out_dir)
+                write_run_series(self.out_dir, self.entries)
 
 
 class Checkpoint(Plugin):

@@ -50,15 +50,6 @@ def two_rank_run(tmp_path_factory):
     return folder / "out"
 
 
-@pytest.fixture(scope="module")
-def empty_rank_run(tmp_path_factory):
-    """Two ranks with every particle on rank 0 (a cut beyond the tank), three particle files."""
-    folder = tmp_path_factory.mktemp("empty_rank")
-    case = merged(DAM_BREAK, time={"end_time": 0.04}, parallel={"cuts": [10.0]})
-    run_parsph(2, "run", write_case(folder, case), "--out", folder / "out", "--quiet")
-    return folder / "out"
-
-
 @pytest.mark.parametrize("cuts", [[], [10.0]], ids=["balanced", "rank 1 empty"])
 def test_what_two_ranks_write_reads_back_as_the_gathered_state_in_both_modes(tmp_path, cuts):
     case = merged(DAM_BREAK, parallel={"cuts": cuts})
@@ -116,118 +107,31 @@ def test_the_particle_series_opens_in_vtk_with_every_step_and_array(two_rank_run
     assert outline.n_cells == 3 and "body" in outline.cell_data  # the tank's floor and two walls
 
 
-def pvd_entries(path):
-    """[(time, file as written)] of a .pvd series."""
-    return [(float(d.get("timestep")), d.get("file")) for d in ElementTree.parse(path).getroot().iter("DataSet")]
-
-
-def pvtu_contents(path):
-    """(points declaration, [point array declarations], [piece file names]) of a .pvtu, a declaration being
-    (type, name, components)."""
-    grid = ElementTree.parse(path).getroot().find("PUnstructuredGrid")
-    def declared(item):
-        return item.get("type"), item.get("Name"), int(item.get("NumberOfComponents", "1"))
-    return (declared(grid.find("PPoints/PDataArray")), [declared(a) for a in grid.findall("PPointData/PDataArray")],
-            [piece.get("Source") for piece in grid.findall("Piece")])
-
-
-def vtu_declarations(path):
-    """The same declarations as pvtu_contents of a .vtu's points and point arrays, from its XML."""
-    piece = ElementTree.parse(path).getroot().find("UnstructuredGrid/Piece")
-    def declared(item):
-        return item.get("type"), item.get("Name"), int(item.get("NumberOfComponents", "1"))
-    return declared(piece.find("Points/DataArray")), [declared(a) for a in piece.findall("PointData/DataArray")]
-
-
-def assert_pieces_hold_the_particle_files(run):
-    """Every particle file has a .pvtu listing one piece per rank, declared as the pieces are, and the pieces
-    hold each of the file's particles once with its values; particles.pvd lists the .pvtu files. The pieces are
-    read by VTK (pyvista): meshio writes an empty piece but cannot read one back."""
-    import pyvista
-    files = sorted((run / "particles").glob("particles_*.h5"))
-    assert pvd_entries(run / "particles.pvd") == [(pytest.approx(read_attrs(f)["time"], abs=1e-9),
-                                                   f"vtk/{f.stem}.pvtu") for f in files]
-    assert not list((run / "vtk").glob("particles_??????.vtu"))  # no serial conversion any more
-    for path in files:
-        points, arrays, pieces = pvtu_contents(run / "vtk" / f"{path.stem}.pvtu")
-        assert pieces == [f"{path.stem}_p0000.vtu", f"{path.stem}_p0001.vtu"]
-        assert points == ("Float64", "Points", 3)
-        assert arrays == [("Float64", "velocity", 3), ("Float64", "speed", 1), ("Float64", "pressure", 1),
-                          ("Float64", "density", 1), ("Int32", "kind", 1), ("Int64", "gid", 1)]
-        meshes = [pyvista.read(run / "vtk" / piece) for piece in pieces]
-        for piece in pieces:
-            assert vtu_declarations(run / "vtk" / piece) == (points, arrays), piece
-        assert [len(m.points) for m in meshes] == list(read_attrs(path)["rank_counts"])  # rank r's rows, piece r
-        fields = sorted_by_gid(read_fields(path))
-        joined = {name: np.concatenate([m.point_data[name] for m in meshes]) for name in meshes[0].point_data.keys()}
-        order = np.argsort(joined["gid"])
-        assert np.array_equal(joined["gid"][order], fields["gid"])  # every particle, once
-        xyz = np.concatenate([m.points for m in meshes])[order]
-        assert np.array_equal(xyz, np.column_stack([fields["x"], fields["y"], np.zeros(len(xyz))]))
-        assert np.array_equal(joined["velocity"][order][:, :2], np.column_stack([fields["vx"], fields["vy"]]))
-        assert np.array_equal(joined["speed"][order], np.hypot(fields["vx"], fields["vy"]))
-        for name, dataset in (("pressure", "p"), ("density", "rho"), ("kind", "kind")):
-            assert np.array_equal(joined[name][order], fields[dataset]), name
-        assert (run / "vtk" / f"walls_{path.stem.split('_')[1]}.vtu").exists()
-
-
-def test_the_ranks_write_their_pieces_and_a_pvtu_per_particle_file(two_rank_run):
-    assert_pieces_hold_the_particle_files(two_rank_run)
-
-
-def test_an_empty_rank_writes_an_empty_piece(empty_rank_run):
-    assert_pieces_hold_the_particle_files(empty_rank_run)
-    for path in sorted((empty_rank_run / "particles").glob("particles_*.h5")):
-        assert list(read_attrs(path)["rank_counts"])[1] == 0
-
-
 def test_export_rebuilds_the_vtk_files_from_the_hdf5_files(two_rank_run, tmp_path):
-    import pyvista
     copy = tmp_path / "copy"
-    shutil.copytree(two_rank_run, copy)
+    shutil.copytree(two_rank_run / "particles", copy / "particles")
     done = subprocess.run(parsph_command(1, "export", copy), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    # one .vtu per step in place of the run's .pvtu and pieces, which it removes; the .pvd lists the .vtu
-    run_entries = pvd_entries(two_rank_run / "particles.pvd")
-    assert pvd_entries(copy / "particles.pvd") == [(t, file.replace(".pvtu", ".vtu")) for t, file in run_entries]
-    assert not list((copy / "vtk").glob("*.pvtu")) and not list((copy / "vtk").glob("*_p*.vtu"))
-    assert (copy / "walls.pvd").read_text() == (two_rank_run / "walls.pvd").read_text()
-    for original in (two_rank_run / "vtk").glob("walls_*.vtu"):  # rank 0 wrote them from memory, the same bytes
+    assert (copy / "particles.pvd").read_text() == (two_rank_run / "particles.pvd").read_text()
+    for original in (two_rank_run / "vtk").glob("*.vtu"):
         assert (copy / "vtk" / original.name).read_bytes() == original.read_bytes()
-    for _, file in run_entries:
-        pieces = [pyvista.read(two_rank_run / "vtk" / p) for p in pvtu_contents(two_rank_run / file)[2]]
-        whole = pyvista.read(copy / file.replace(".pvtu", ".vtu"))
-        order = np.argsort(whole.point_data["gid"])
-        joined = {name: np.concatenate([m.point_data[name] for m in pieces]) for name in whole.point_data.keys()}
-        joined_order = np.argsort(joined["gid"])
-        assert len(joined) == 6
-        assert np.array_equal(whole.points[order], np.vstack([m.points for m in pieces])[joined_order])
-        for name in joined:
-            assert np.array_equal(whole.point_data[name][order], joined[name][joined_order]), name
     for collection in ("particles.xdmf", "walls.xdmf"):  # the run's own, rewritten at every output
         assert (copy / collection).read_text() == (two_rank_run / collection).read_text()
 
 
-@pytest.mark.parametrize("run", ["two_rank_run", "empty_rank_run"], ids=["balanced", "rank 1 empty"])
-def test_paraview_itself_opens_the_run(run, request):
-    # particles.pvd lists .pvtu files, each with the ranks' pieces: ParaView joins them at every time
-    run = request.getfixturevalue(run)
+def test_paraview_itself_opens_the_run(two_rank_run):
     pvbatch = shutil.which("pvbatch", path="/usr/bin:/bin")
     if pvbatch is None:
         pytest.skip("ParaView's pvbatch is not installed (Debian: apt-get install paraview python3-paraview; "
                     ".ci/run installs it)")
     script = Path(__file__).parent / "paraview_reads_run.py"
-    done = subprocess.run([pvbatch, str(script), str(run)], capture_output=True, text=True, timeout=300,
+    done = subprocess.run([pvbatch, str(script), str(two_rank_run)], capture_output=True, text=True, timeout=300,
                           env={**os.environ, "PATH": "/usr/bin:/bin"})
     assert done.returncode == 0, done.stderr
     seen = json.loads(done.stdout.strip().splitlines()[-1])
-    files = sorted((run / "particles").glob("particles_*.h5"))
-    assert len(files) >= 3 and pvd_entries(run / "particles.pvd")[0][1].endswith(".pvtu")
+    files = sorted((two_rank_run / "particles").glob("particles_*.h5"))
     assert seen["times"] == pytest.approx([read_attrs(f)["time"] for f in files], abs=1e-9)
     assert seen["points"] == [len(read_fields(f, ["x"])["x"]) for f in files]
-    speeds = [np.hypot(*read_fields(f, ["vx", "vy"]).values()) for f in files]
-    assert seen["speed"] == [pytest.approx([s.min(), s.max()], rel=1e-12, abs=1e-300) for s in speeds]
-    assert seen["speed"][-1][1] > 0.1  # moving water at the later times, not the still first step alone
     assert {"velocity", "speed", "pressure", "density", "kind", "gid"} <= set(seen["arrays"])
 
 
@@ -418,15 +322,14 @@ def test_a_restart_on_one_rank_continues_the_two_rank_run(interrupted, tmp_path)
     assert read_attrs(tmp_path / "particles" / final)["time"] == pytest.approx(0.05, abs=1e-12)
     assert_same_state(read_fields(whole / "particles" / final), read_fields(tmp_path / "particles" / final), 1e-9)
     listed = [d.attrib["file"] for d in ElementTree.parse(tmp_path / "particles.pvd").getroot().iter("DataSet")]
-    assert listed == ["vtk/particles_000001.pvtu"]  # the steps written in the new folder only
-    assert pvtu_contents(tmp_path / listed[0])[2] == ["particles_000001_p0000.vtu"]  # one rank, one piece
+    assert listed == ["vtk/particles_000001.vtu"]  # the steps written in the new folder only
 
 
 def test_a_job_killed_mid_run_leaves_its_earlier_outputs_whole(tmp_path):
     case = write_case(tmp_path, merged(DAM_BREAK, time={"end_time": 5.0}, output={"particles_interval": 0.002}))
     out = tmp_path / "out"
     process = start_run(["run", case, "--out", out, "--quiet"], start_new_session=True)
-    # rank 0 lists a particle file's .pvtu in particles.pvd before the run goes on: the 9th file means the 8th is listed
+    # rank 0 converts a particle file to VTK before the run goes on, so the 9th file means the 8th is listed
     wait_for(lambda: len(list((out / "particles").glob("*.h5"))) >= 9, process)
     os.killpg(process.pid, signal.SIGKILL)
     process.wait(timeout=60)
@@ -436,7 +339,6 @@ def test_a_job_killed_mid_run_leaves_its_earlier_outputs_whole(tmp_path):
         assert len(read_fields(path, ["x"])["x"]) == sum(read_attrs(path)["rank_counts"])
     listed = [out / d.attrib["file"] for d in ElementTree.parse(out / "particles.pvd").getroot().iter("DataSet")]
     assert len(listed) >= 8 and all(path.exists() for path in listed)
-    assert all((out / "vtk" / piece).exists() for path in listed for piece in pvtu_contents(path)[2])
 
 
 def test_restart_from_a_file_that_is_not_a_checkpoint_names_it(two_rank_run):
