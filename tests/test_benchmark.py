@@ -13,7 +13,7 @@ pytestmark = [pytest.mark.mpi, pytest.mark.slow]
 
 
 def test_the_benchmark_reports_rates_pairs_neighbours_memory_and_every_phase_on_one_and_two_ranks():
-    run = subprocess.run([sys.executable, str(BENCHMARK), "--ranks", "1", "2", "--water", "2000", "--steps", "5",
+    run = subprocess.run([sys.executable, str(BENCHMARK), "--ranks", "1", "2", "--water", "5000", "--steps", "5",
                           "--repeats", "2", "--h-over-dx", "1.3", "--threads", "1"],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
@@ -22,9 +22,11 @@ def test_the_benchmark_reports_rates_pairs_neighbours_memory_and_every_phase_on_
                       out, re.M)
     assert [(r[1], r[2]) for r in rows] == [("1", "1"), ("2", "1")], out
     for particles, _, _, rate, pairs, neighbours, memory, _, speedup in rows:
-        assert int(particles) == int(rows[0][0]) > 2000  # water and wall particles, the same case on both
+        # water and wall particles, the same case on both; larger than the 2 000-particle warm-up, whose peak
+        # memory the figure is measured above
+        assert int(particles) == int(rows[0][0]) > 5000
         assert float(rate) > 0 and float(pairs) > 0 and int(memory) > 0
-        # h = 1.3 dx holds about 20 neighbours within 2h in the bulk; a 2 000-particle block has much surface
+        # h = 1.3 dx holds about 20 neighbours within 2h in the bulk; a 5 000-particle block has much surface
         assert 12.0 < float(neighbours) < 21.0
         assert float(speedup) > 0
     for phase in ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exchange", "migration",
@@ -52,9 +54,9 @@ def test_the_case_mode_times_a_case_files_whole_loop_on_two_ranks_and_extrapolat
                            out)
     assert per_second, out
     minutes = float(re.search(r"extrapolated to the end time 0.4 s: ([\d.]+) minutes", out)[1])
-    # the median of two is their mean; 0.4 s less the warm-up at that cost
+    # the median of two is their mean; 0.4 s less the warm-up at that cost (both figures printed rounded)
     mean = (int(per_second[2]) + int(per_second[3])) / 2
-    assert minutes == pytest.approx(mean * (0.4 - t_start) / 60, rel=0.02, abs=0.02)
+    assert minutes == pytest.approx(mean * (0.4 - t_start) / 60, rel=0.02, abs=0.06)
     for phase in ("pass 1", "pass 2", "ghosts", "halo", "integration"):
         assert re.search(rf"per step: .*\b{phase} [\d.]+ ms", out), phase
     assert set(Path(tempfile.gettempdir()).glob("parsph_case_*")) == before, "the temporary outputs were left behind"
