@@ -163,6 +163,14 @@ def measure_case(args):
             "phases": phase_runs[median_run]}
 
 
+def phase_line(phases, step_ms=None):
+    """The time of each phase of a step (the slowest rank's), and their sum, as the reports print it."""
+    total = sum(phases.values())
+    of = f" of {step_ms:.2f}" if step_ms is not None else ""
+    return ("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in phases.items() if t > 0)
+            + f" (sum {1e3 * total:.2f} ms{of})")
+
+
 def report_case(result):
     print(f"{result['case']} ({result['source']}) on {result['ranks']} rank(s) x {result['threads']} thread(s): "
           f"{result['particles']} particles, t = {result['t_start']:.4g} to {result['t_end']:.4g} s in "
@@ -173,9 +181,7 @@ def report_case(result):
           f"step; particle-steps per second {statistics.median(result['rates']) / 1e6:.3f} M over all ranks")
     print(f"  extrapolated to the end time {result['end_time']:.4g} s: {result['extrapolated_minutes']:.1f} minutes "
           f"(at this stretch's cost per second of flow)")
-    total = sum(result["phases"].values())
-    print("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in result["phases"].items() if t > 0)
-          + f" (sum {1e3 * total:.2f} ms of {result['step_ms']:.2f})")
+    print(phase_line(result["phases"], result["step_ms"]))
 
 
 def measure_output(sim, repeats):
@@ -224,9 +230,7 @@ def report(result):
           f"{result['neighbours']:.1f}; load ratio {result['load_ratio']:.3f}; halo rows {result['halo_rows']}")
     print(f"  peak memory above the warmed-up start: {result['bytes_per_particle']:.0f} B per particle "
           f"(peak resident size {result['peak_rss'] / 2**20:.0f} MiB, all ranks)")
-    total = sum(result["phases"].values())
-    print("  per step: " + ", ".join(f"{name} {1e3 * t:.2f} ms" for name, t in result["phases"].items() if t > 0)
-          + f" (sum {1e3 * total:.2f} ms)")
+    print(phase_line(result["phases"]))
     for name, figures in (result["io"] or {}).items():
         what = "VTK from the file, rank 0" if name == "vtk" else f"particle file, hdf5_mode {name}"
         print(f"  {what}: {statistics.median(figures['seconds']):.3f} s (median; runs "
