@@ -20,9 +20,8 @@ def kernel_norm(h, dim):
 def kernel_w(r, h, norm):
     """Cubic spline W(r, h) of Monaghan & Lattanzio, eq. (3); support 2h; `norm` is kernel_norm(h, dim).
 
-    Written as (norm / 6) [(2 - q)+^3 - 4 (1 - q)+^3], which is the spline's two pieces without a branch: the
-    neighbour loops evaluate it for every candidate within the cell stencil, beyond 2h too (it is 0 there), and
-    a branch per candidate that the processor cannot predict cost more than the arithmetic.
+    Written as (norm / 6) [(2 - q)+^3 - 4 (1 - q)+^3]: both pieces and the zero beyond 2h in one expression
+    without a branch (max() compiles to a select).
     """
     q = r / h
     s = max(2.0 - q, 0.0)

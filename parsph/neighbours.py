@@ -125,7 +125,7 @@ def counting_sort(x, y, n, kind, passive, x_min, y_min, cell, ncx, ncy, cell_of,
 def stencil(c, ncx, ncy, span):
     """Grid rows [first_row, end_row) and columns [first_col, last_col] within `span` cells of cell c.
 
-    Worked out once per particle: an integer division for each row cost pass 1 a sixth of its time.
+    Worked out once per particle (row_range took an integer division for each of the stencil's rows before).
     """
     cy = c // ncx
     cx = c - cy * ncx
