@@ -9,6 +9,7 @@ Buchner check runs both [sph] schemes, "paper" and "modern", side by side.)
 """
 import argparse
 import math
+import sys
 import tempfile
 from pathlib import Path
 
@@ -25,6 +26,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "postprocessing"))
+from plot_forces import centred_average  # noqa: E402
 VALIDATION = HERE.parent / "docs" / "validation" / "data"
 G = 9.81
 A = 0.05715
@@ -93,12 +96,6 @@ def buchner(scheme, spacing, xsph):
     return rows[:, 0] * math.sqrt(G / height), np.nan_to_num(rows[:, 1]) / (case.fluid.rho0 * G * height)
 
 
-def running_mean(t, values, window):
-    """Centred running mean over `window` (in the units of t) of a uniformly sampled signal."""
-    n = max(1, int(round(window / (t[1] - t[0]))))
-    return np.convolve(values, np.ones(n) / n, mode="same")
-
-
 def pressure_measures(t, p, smoothed):
     """Impact (first p > 0.3, above the digitised record's noise before it), the first peak of the smoothed signal
     within 0.5 after impact, the plateau 3 < T < 5 (mean, and the raw signal's standard deviation over it relative
@@ -150,7 +147,7 @@ def validate_buchner(args, out):
         ax.plot(t_ref, p_ref, "ko", ms=3, label="Buchner (2002)")
     for ax, scheme in zip(axes, ("paper", "modern")):
         t, p = buchner(scheme, args.buchner_spacing, args.xsph)
-        smoothed = running_mean(t, p, window)
+        smoothed = centred_average(t, p, window)
         impact, peak, plateau, noise = pressure_measures(t, p, smoothed)
         print(f"  scheme {scheme:6s}: impact T = {impact:.3f} ({100 * (impact / impact_ref - 1):+.1f} %), first peak "
               f"(2.5 ms mean) {peak:.3f} ({peak / peak_ref:.2f} x), raw maximum {p.max():.2f}, plateau {plateau:.3f} "
