@@ -23,8 +23,8 @@ import time
 import numpy as np
 from mpi4py import MPI
 
-HALO_FIELDS = 10
-STRAIN_FIELDS = 3
+from parsph.domain import HALO_FIELDS, STRAIN_FIELDS
+
 MESSAGES_PER_STEP = 6
 ALLREDUCES_PER_STEP = 2
 # a halo row costs what an owned row costs in the phases that touch it (grid, ghosts, packing): 2.44 of the 22.6 ms
@@ -68,7 +68,7 @@ def project(n_particles, depth, dx, reach, rate, fixed, latency, bandwidth, rank
     if owned < halo_rows:
         return None
     compute = (owned + 2 * halo_rows * HALO_ROW_COST) / rate + fixed
-    exchange = MESSAGES_PER_STEP * latency + 2 * halo_rows * (HALO_FIELDS + STRAIN_FIELDS) * 8 / bandwidth
+    exchange = MESSAGES_PER_STEP * latency + 2 * halo_rows * (len(HALO_FIELDS) + len(STRAIN_FIELDS)) * 8 / bandwidth
     reductions = ALLREDUCES_PER_STEP * 2 * math.log2(ranks) * latency
     step = compute + exchange + reductions
     return {"step": step, "compute": compute, "communication": exchange + reductions,
