@@ -86,6 +86,10 @@ class Simulation:
         self.rho0 = case.fluid.rho0
         self.gamma = case.fluid.gamma
         self.b_eos = tait_coefficient(self.rho0, case.fluid.gravity, case.eos_height, self.gamma)
+        # the density diffusion's 2 delta h c0 (pass_one), 0 without it
+        s = case.sph
+        self.diffusion = (2.0 * s.density_diffusion_delta * self.h * case.sound_speed
+                          if s.density_diffusion != "none" else 0.0)
         self.grid = CellGrid(*self.box, 2.0 * self.h)
         # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours within 2h,
         # plus the virtual particles; widened whenever a particle has more
@@ -288,12 +292,9 @@ class Simulation:
         """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
         P = self.particles
         g = self.grid
-        s = self.case.sph
-        diffusion = (2.0 * s.density_diffusion_delta * self.h * self.case.sound_speed
-                     if s.density_diffusion != "none" else 0.0)
-        pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, s.spacing, g.cell_of,
+        pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, self.case.sph.spacing, g.cell_of,
                  g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
-                 P.n_neigh, listed, n_listed, diffusion, self.rho_diffused)
+                 P.n_neigh, listed, n_listed, self.diffusion, self.rho_diffused)
 
     def diffused_density(self):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or

@@ -7,6 +7,7 @@ import meshio
 import numpy as np
 
 from .hdf5io import read_attrs, read_fields, read_group, temporary_name
+from .xdmf import write_run_collections
 
 PARTICLE_SERIES = "particles.pvd"
 WALL_SERIES = "walls.pvd"
@@ -80,7 +81,6 @@ def write_series(path, entries):
 def export_run(run_dir):
     """VTK files and both .pvd series for every complete particle file of a run, and its XDMF collections again
     (particles.xdmf, walls.xdmf); returns the step count."""
-    from .xdmf import write_run_collections
     run_dir = Path(run_dir)
     files = sorted((run_dir / "particles").glob("particles_*.h5"))
     if not files:
