@@ -85,8 +85,9 @@ def disorder(run_dir, case, time=DISORDER_TIME):
     return found[0], float(d.std() / d.mean()), int(np.count_nonzero(near))
 
 
-def summarise(run_dir, disorder_time=DISORDER_TIME):
-    """The study's measures of one run (module docstring), with what the run applied."""
+def summarise(run_dir, disorder_time=DISORDER_TIME, recorded=None):
+    """The study's measures of one run (module docstring), with what the run applied. A run whose particle files
+    are gone takes its disorder from `recorded` (rows of an earlier `table --json`, by run name), if it is there."""
     record, forces, diag = read_run(run_dir)
     case = record["case"]
     t = forces["t_s"]
@@ -100,6 +101,9 @@ def summarise(run_dir, disorder_time=DISORDER_TIME):
     xsph = record.get("xsph", {})
     applied = xsph.get("eps_applied_per_step")
     disorder_at, disorder_cv, disorder_n = disorder(run_dir, case, disorder_time)
+    earlier = (recorded or {}).get(Path(run_dir).name)
+    if disorder_n == 0 and earlier is not None and abs(earlier["disorder_t"] - disorder_time) < 0.01:
+        disorder_at, disorder_cv, disorder_n = earlier["disorder_t"], earlier["disorder_cv"], earlier["disorder_n"]
     return {
         "run": Path(run_dir).name, "spacing_mm": case["sph"]["spacing"] * 1e3, "dt": case["time"]["dt"],
         "ranks": record["ranks"], "eps_given": case["sph"]["xsph_eps"], "xsph": case["sph"].get("xsph", "position"),
@@ -240,19 +244,25 @@ SPREAD_MEASURES = ("impact_s", "speed_before_impact", "drag_peak", "drag_peak_t"
 
 
 def print_spread(rows):
-    """Mean, sample standard deviation and range over runs that differ by round-off only, per measure."""
+    """Mean, sample standard deviation and range over runs that differ by round-off only, per measure, over the
+    runs that have it (a run that ends too early has no mean drag)."""
     print(f"{len(rows)} runs: " + ", ".join(r["run"] for r in rows))
-    print("| measure | mean | standard deviation | min | max |")
-    print("|---|---|---|---|---|")
+    print("| measure | runs | mean | standard deviation | min | max |")
+    print("|---|---|---|---|---|---|")
     for key in SPREAD_MEASURES:
         values = np.array([r[key] for r in rows], float)
-        print(f"| {key} | {values.mean():.4g} | {values.std(ddof=1):.3g} | {values.min():.4g} | {values.max():.4g} |")
+        values = values[np.isfinite(values)]
+        if len(values) == 0:
+            print(f"| {key} | 0 | | | | |")
+            continue
+        sd = f"{values.std(ddof=1):.3g}" if len(values) > 1 else ""
+        print(f"| {key} | {len(values)} | {values.mean():.4g} | {sd} | {values.min():.4g} | {values.max():.4g} |")
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("table", help="the measures of each run")
+    p = table = sub.add_parser("table", help="the measures of each run")
     p.add_argument("runs", nargs="+")
     p.add_argument("--markdown", action="store_true")
     p.add_argument("--json", help="also write the rows to this JSON file")
@@ -269,11 +279,17 @@ def main(argv=None):
     p.add_argument("--literal", nargs="+", required=True)
     p.add_argument("--scaled", nargs="+", required=True)
     p.add_argument("--out", required=True)
-    p = sub.add_parser("spread", help="mean and spread of the measures over runs that differ by round-off")
-    p.add_argument("runs", nargs="+")
+    spread = sub.add_parser("spread", help="mean and spread of the measures over runs that differ by round-off")
+    spread.add_argument("runs", nargs="+")
+    for p in (table, spread):
+        p.add_argument("--recorded", help="an earlier `table --json` file: the disorder of runs whose particle files "
+                                          "are gone")
     args = parser.parse_args(argv)
+    recorded = {}
+    if getattr(args, "recorded", None) and Path(args.recorded).exists():
+        recorded = {row["run"]: row for row in json.loads(Path(args.recorded).read_text())}
     if args.command == "table":
-        rows = [summarise(r, args.disorder_time) for r in args.runs]
+        rows = [summarise(r, args.disorder_time, recorded) for r in args.runs]
         print_table(rows, args.markdown)
         if args.json:
             Path(args.json).write_text(json.dumps(rows, indent=1))
@@ -282,7 +298,7 @@ def main(argv=None):
     elif args.command == "snapshots":
         print(plot_snapshots(args.runs, args.out, args.time, args.vmax))
     elif args.command == "spread":
-        print_spread([summarise(r) for r in args.runs])
+        print_spread([summarise(r, recorded=recorded) for r in args.runs])
     else:
         print(plot_convergence(args.literal, args.scaled, args.out))
 

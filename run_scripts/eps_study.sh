@@ -16,8 +16,9 @@ common=(--set output.checkpoint_minutes=10 --set output.particles_interval=0.1 -
 options() {  # NAME -> case file and overrides
     case "$1" in
         I_5mm|II_5mm|III_5mm) echo "girder_condition_${1%_5mm}.toml sph.spacing=0.005 time.dt=2e-5 sph.xsph_rule=\"scaled\"" ;;
-        # the spread: the same run with the water's start moved by 1e-9 of a spacing (two seeds), to 2.0 s
-        I_5mm_jitter1|I_5mm_jitter2) echo "girder_condition_I.toml sph.spacing=0.005 time.dt=2e-5 sph.xsph_rule=\"scaled\" sph.initial_jitter=1e-9 sph.jitter_seed=${1#I_5mm_jitter} time.end_time=2.0" ;;
+        # the spread: the same run with the water's start moved by 1e-9 of a spacing (two seeds), to 2.45 s (the
+        # second after impact; jitter1 was run to 2.0 s)
+        I_5mm_jitter1|I_5mm_jitter2) echo "girder_condition_I.toml sph.spacing=0.005 time.dt=2e-5 sph.xsph_rule=\"scaled\" sph.initial_jitter=1e-9 sph.jitter_seed=${1#I_5mm_jitter} time.end_time=2.45" ;;
         I_10mm_jitter1|I_10mm_jitter2) echo "girder_condition_I.toml sph.spacing=0.01 time.dt=4e-5 sph.xsph_rule=\"scaled\" sph.initial_jitter=1e-9 sph.jitter_seed=${1#I_10mm_jitter}" ;;
         I_2.5mm|II_2.5mm|III_2.5mm) echo "girder_condition_${1%_2.5mm}.toml" ;;
         I_10mm) echo "girder_condition_I.toml sph.spacing=0.01 time.dt=4e-5 sph.xsph_rule=\"scaled\"" ;;

@@ -4,6 +4,7 @@ The tests take their expectations from the run's own files (output times, forces
 tests that need a changed run copy it first.
 """
 import json
+import math
 import os
 import re
 import shutil
@@ -312,7 +313,14 @@ def test_eps_study_measures_agree_with_the_run_files(run_dir, tmp_path, capsys):
     assert len(json.loads((tmp_path / "rows.json").read_text())) == 2
     eps_study.main(["spread", str(run_dir), str(run_dir)])
     spread = capsys.readouterr().out
-    assert f"| drag_peak | {row['drag_peak']:.4g} | 0 |" in spread
+    assert f"| drag_peak | 2 | {row['drag_peak']:.4g} | 0 |" in spread
+    # the same run without its particle files: no disorder, unless an earlier table recorded it
+    bare = tmp_path / run_dir.name
+    bare.mkdir()
+    for name in ("forces.csv", "diagnostics.csv", "run.json"):
+        shutil.copy(run_dir / name, bare / name)
+    assert math.isnan(eps_study.summarise(bare, 0.6)["disorder_cv"])
+    assert eps_study.summarise(bare, 0.6, {row["run"]: row})["disorder_cv"] == row["disorder_cv"]
     eps_study.main(["forces", str(run_dir), "--out", str(tmp_path / "eps")])
     eps_study.main(["snapshots", str(run_dir), str(run_dir), "--time", "0.6", "--out", str(tmp_path / "snap.png")])
     eps_study.main(["convergence", "--literal", str(run_dir), "--scaled", str(run_dir),
