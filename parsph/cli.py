@@ -73,34 +73,12 @@ def install_stop_handlers(sim):
     signal.signal(signal.SIGINT, request_stop)
 
 
-def build_plugins(case, out_dir, quiet, hdf5_mode):
-    """The outputs of a run, in the order they act after a step (the checkpoint last, so it records them)."""
-    from .gauges import Gauges
-    from .outputs import BodyForces, Checkpoint, DiagnosticsCSV, ParticleOutput, Progress, RunRecord, SeriesHDF5
-    o = case.output
-    series = [DiagnosticsCSV(out_dir, o.diagnostics_interval)]
-    forces = None
-    if case.geometry.girder:
-        forces = BodyForces(out_dir, "girder", o.forces_interval, o.average_window, case.geometry.span)
-        series.append(forces)
-    if case.gauges:
-        series.append(Gauges(out_dir, case.gauges, forces))
-    plugins = [RunRecord(out_dir, {"hdf5_mode": hdf5_mode}), *series]
-    if o.particles_interval:
-        plugins.append(ParticleOutput(out_dir, o.particles_interval, hdf5_mode, o.vtk))
-    plugins.append(SeriesHDF5(out_dir, series, o.particles_interval or case.time.end_time))
-    if o.progress and not quiet:
-        plugins.append(Progress(case.time.end_time, terminal=sys.stderr.isatty()))
-    plugins.append(Checkpoint(out_dir, o.checkpoint_interval, o.checkpoint_minutes, o.checkpoint_keep, hdf5_mode,
-                              plugins))
-    return plugins
-
-
 def run(args, checkpoint=None):
     """`parsph run CASE` or, with a checkpoint, `parsph restart CHECKPOINT`: the same set-up and loop."""
     from mpi4py import MPI
 
     from .hdf5io import choose_mode
+    from .plugins import build_outputs, find
     from .solver import BlowUp, Simulation
 
     comm = MPI.COMM_WORLD
@@ -123,7 +101,7 @@ def run(args, checkpoint=None):
     comm.Barrier()
     _setup_logging(comm.Get_rank(), out_dir)
     threads = configure_threads(comm, args.threads)
-    plugins = build_plugins(case, out_dir, args.quiet, hdf5_mode)
+    plugins = build_outputs(case, out_dir, quiet=args.quiet, hdf5_mode=hdf5_mode)
     log.info("case %s from %s -> %s on %d rank(s) x %d Numba thread(s); particle files by %s", case.case.name,
              checkpoint or args.case, out_dir, comm.Get_size(), threads, hdf5_mode)
     sim = Simulation(case, comm, plugins, checkpoint)
@@ -138,7 +116,7 @@ def run(args, checkpoint=None):
         return 3
     if status == "interrupted":
         log.warning("stopped at t = %.6g s, step %d; continue with: parsph restart %s", sim.time, sim.step_count,
-                    plugins[-1].written[-1])
+                    find(plugins, "checkpoint").written[-1])
         return 0
     evaluations = sim.domain.sum([sim.counters.particle_evaluations])[0]
     log.info("done: %d steps to t = %.4g s in %.1f s (%.3g particle-steps/s over all ranks)", sim.step_count,

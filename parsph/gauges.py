@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .outputs import CSVSeries
+from .outputs import Cadence, CSVSeries
 
 FIELDS = ["p", "vx", "vy"]  # read at every gauge point, so that one interpolation (one reduction) serves all
 ON_WALL = 0.25  # spacings: a gauge point this close to a wall's surface (either side) is on that wall ...
@@ -97,35 +97,45 @@ class Gauges(CSVSeries):
         self.gauges = gauges
         self.forces = forces
         self.instruments = []
+        self.cadences = {}
 
     def _place(self, sim):
         self.instruments = [instrument(g, sim) for g in self.gauges]
         headers = [c for i in self.instruments for c in i.columns]
         self.columns = ("t", *(h.split(" [")[0] for h in headers))
         self.units = ("s", *(h.split(" [")[1].rstrip("]") for h in headers))
-        self.interval = min(i.interval for i in self.instruments)
 
     def start(self, sim):
         self._place(sim)
-        self.next_due = {i.interval: sim.time for i in self.instruments}
+        self.cadences = {i.interval: Cadence(i.interval) for i in self.instruments}
+        for cadence in self.cadences.values():
+            cadence.start(sim.time)
         super().start(sim)
 
     def state(self):
-        return {**super().state(), "next_due": list(self.next_due.items())}
+        return {**super().state(), "cadences": [[interval, c.state()] for interval, c in self.cadences.items()]}
 
     def resume(self, sim, state):
         self._place(sim)
-        self.next_due = {interval: t for interval, t in state["next_due"]}
+        self.cadences = {i.interval: Cadence(i.interval) for i in self.instruments}
+        # a checkpoint from before the cadences kept each interval's next time, counted from t = 0
+        saved = state.get("cadences") or [[interval, {"next_time": t, "origin": 0.0}]
+                                          for interval, t in state["next_due"]]
+        for interval, cadence_state in saved:
+            self.cadences[interval].resume(cadence_state)
         super().resume(sim, state)
 
+    @property
+    def next_time(self):
+        return min((c.next_time for c in self.cadences.values()), default=math.inf)
+
     def after_step(self, sim):
-        due = {interval for interval, t in self.next_due.items() if sim.time >= t - 1e-9 * interval}
+        due = {interval for interval, c in self.cadences.items() if c.due(sim.time)}
         if not due:
             return
         self.read(sim, due)
         for interval in due:
-            self.next_due[interval] = interval * (math.floor(sim.time / interval + 1e-9) + 1)
-        self.next_time = min(self.next_due.values())
+            self.cadences[interval].done(sim.time)
 
     def read(self, sim, due):
         reading = [i for i in self.instruments if i.interval in due]

@@ -17,33 +17,98 @@ from .xdmf import write_run_collections
 log = logging.getLogger("parsph")
 
 
-class Plugin:
-    """Base: output due every `interval` of simulated time (inf: only at start and end).
+class Cadence:
+    """When an output is due, for every plugin alike: at the multiples of `interval` of simulated time counted
+    from the time the run started (inf: only at the start), every `steps` steps (0: never), and every
+    `wall_seconds` of wall time (None: never), whichever comes first.
 
-    A restarted run calls `resume(sim, state)` with what `state()` returned when the checkpoint was written,
-    instead of `start(sim)`.
+    The k-th output time is origin + k interval, multiplied, not summed, so it does not drift over thousands
+    of outputs; a time within a billionth of an interval counts as reached.
     """
 
-    interval = math.inf
-
-    def __init__(self):
+    def __init__(self, interval=math.inf, steps=0, wall_seconds=None):
+        self.interval = interval
+        self.steps = steps
+        self.wall_seconds = wall_seconds
+        self.origin = 0.0
         self.next_time = math.inf
+        self.last_wall = 0.0
+
+    def slack(self):
+        return 1e-9 * self.interval if math.isfinite(self.interval) else 0.0
+
+    def start(self, time, wall=0.0):
+        """Due at once (when it has an interval); the wall clock counts from `wall`."""
+        self.origin = time
+        self.next_time = time if math.isfinite(self.interval) else math.inf
+        self.last_wall = wall
+
+    def due(self, time, step=0, wall=0.0):
+        return (time >= self.next_time - self.slack()
+                or bool(self.steps and step % self.steps == 0)
+                or (self.wall_seconds is not None and wall - self.last_wall >= self.wall_seconds))
+
+    def done(self, time, wall=0.0):
+        """The output due at `time` was written: the next is at the first multiple of the interval after it."""
+        if math.isfinite(self.interval):
+            k = math.floor((time - self.origin) / self.interval + 1e-9) + 1
+            self.next_time = self.origin + k * self.interval
+        else:
+            self.next_time = math.inf
+        self.last_wall = wall
+
+    def state(self):
+        return {"next_time": self.next_time, "origin": self.origin}
+
+    def resume(self, state, wall=0.0):
+        """Continue from state(); a checkpoint from before the origin was kept counts from its next time."""
+        self.next_time = state["next_time"]
+        self.origin = state.get("origin", self.next_time)
+        self.last_wall = wall
+
+
+class Plugin:
+    """Base of the main loop's outputs: written when its `cadence` is due (by default every `interval` of
+    simulated time, inf: only at start and end).
+
+    `name` keys the plugin in the registry (see `output`) and its state in a checkpoint. A restarted run
+    calls `resume(sim, state)` with what `state()` returned when the checkpoint was written, instead of
+    `start(sim)`.
+    """
+
+    name = ""
+
+    def __init__(self, interval=math.inf):
+        self.name = self.name or type(self).__name__
+        self.cadence = Cadence(interval)
+
+    @property
+    def interval(self):
+        return self.cadence.interval
+
+    @interval.setter
+    def interval(self, value):
+        self.cadence.interval = value
+
+    @property
+    def next_time(self):
+        """The next simulated time this plugin must see; the main loop shortens a step to land on it."""
+        return self.cadence.next_time
 
     def start(self, sim):
-        self.next_time = sim.time
+        self.cadence.start(sim.time, sim.wall_clock)
         self.after_step(sim)
 
     def state(self):
-        return {"next_time": self.next_time}
+        return self.cadence.state()
 
     def resume(self, sim, state):
-        self.next_time = state["next_time"]
+        self.cadence.resume(state, sim.wall_clock)
 
     def after_step(self, sim):
-        if sim.time >= self.next_time - 1e-9 * max(self.interval, 1e-30):
+        if self.cadence.due(sim.time, sim.step_count, sim.wall_clock):
             self.write(sim)
-            while self.next_time <= sim.time + 1e-9 * max(self.interval, 1e-30):
-                self.next_time += self.interval
+            self.cadence.done(sim.time, sim.wall_clock)
 
     def write(self, sim):
         pass
@@ -67,8 +132,7 @@ class CSVSeries(Plugin):
     units = ()
 
     def __init__(self, out_dir, interval):
-        super().__init__()
-        self.interval = interval
+        super().__init__(interval)
         self.path = Path(out_dir) / f"{self.name}.csv"
         self.rows = []
         self.file = None
@@ -144,6 +208,8 @@ class BodyForces(CSVSeries):
     units = ("s", "N/m", "N/m", "N m/m", "N", "N", "N/m", "N/m", "N m/m", "N/m", "N/m", "N m/m")
 
     def __init__(self, out_dir, body, interval, window, span):
+        # the girder's are forces.csv; another body's would be forces_BODY.csv, under its own name
+        self.name = "forces" if body == "girder" else f"forces_{body}"
         super().__init__(out_dir, interval)
         self.body = body
         self.samples = max(1, int(round(window / interval)))
@@ -173,11 +239,12 @@ class SeriesHDF5(Plugin):
     half-written; the CSV files are the row-by-row record in between.
     """
 
+    name = "series"
+
     def __init__(self, out_dir, series, interval):
-        super().__init__()
+        super().__init__(interval)
         self.path = Path(out_dir) / "series.h5"
         self.series = list(series)
-        self.interval = interval
 
     def write(self, sim):
         if sim.domain.rank != 0:
@@ -203,12 +270,12 @@ class ParticleOutput(Plugin):
     rank's piece vtk/particles_NNNNNN_pRRRR.vtp, their list vtk/particles_NNNNNN.pvtp, vtk/walls_NNNNNN.vtp and
     the particles.pvd and walls.pvd series (see parsph.vtk)."""
 
+    name = "particles"
     FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
 
     def __init__(self, out_dir, interval, mode, vtk):
-        super().__init__()
+        super().__init__(interval)
         self.out_dir = Path(out_dir)
-        self.interval = interval
         self.mode = mode
         self.vtk = vtk
         self.index = 0
@@ -274,19 +341,19 @@ class Checkpoint(Plugin):
     """checkpoints/checkpoint_STEP.h5 every `every_steps` steps, every `every_minutes` of wall time, and when
     a stop was requested (SIGTERM, SIGINT); the newest `keep` are kept. `parsph restart FILE` continues."""
 
+    name = "checkpoint"
+
     def __init__(self, out_dir, every_steps, every_minutes, keep, mode, plugins):
         super().__init__()
+        self.cadence = Cadence(steps=every_steps, wall_seconds=60.0 * every_minutes if every_minutes else None)
         self.folder = Path(out_dir) / "checkpoints"
-        self.every_steps = every_steps
-        self.every_seconds = 60.0 * every_minutes
         self.keep = keep
         self.mode = mode
         self.plugins = plugins
-        self.last_wall = 0.0
         self.written = []
 
     def start(self, sim):
-        self.last_wall = sim.wall_clock
+        self.cadence.start(sim.time, sim.wall_clock)
         # a restarted run counts the checkpoints already there among the newest `keep`
         self.written = sorted(self.folder.glob("checkpoint_*.h5"))
 
@@ -294,20 +361,17 @@ class Checkpoint(Plugin):
         self.start(sim)
 
     def after_step(self, sim):
-        due = ((self.every_steps and sim.step_count % self.every_steps == 0)
-               or (self.every_seconds and sim.wall_clock - self.last_wall >= self.every_seconds)
-               or sim.stop_requested)
-        if due:
+        if self.cadence.due(sim.time, sim.step_count, sim.wall_clock) or sim.stop_requested:
             self.write(sim)
+            self.cadence.done(sim.time, sim.wall_clock)
 
     def write(self, sim):
         if sim.domain.rank == 0:
             self.folder.mkdir(exist_ok=True)
         sim.domain.comm.Barrier()
         path = self.folder / f"checkpoint_{sim.step_count:09d}.h5"
-        states = {type(p).__name__: p.state() for p in self.plugins if p is not self}
+        states = {p.name: p.state() for p in self.plugins if p is not self}
         checkpoint.save(path, sim, self.mode, states)
-        self.last_wall = sim.wall_clock
         self.written.append(path)
         if sim.domain.rank == 0:
             for old in self.written[: -self.keep]:
@@ -319,6 +383,8 @@ class Checkpoint(Plugin):
 class RunRecord(Plugin):
     """run.json: the resolved case, code version, counts, performance and every plugin's summary();
     rewritten at start and end."""
+
+    name = "run_record"
 
     def __init__(self, out_dir, extra=None):
         super().__init__()
@@ -404,11 +470,14 @@ class Progress(Plugin):
     """Progress on rank 0: simulated time, step, dt, water particles, steps per second and ETA; a tqdm bar on
     a terminal, else (a batch job) a log line every `log_seconds` of wall time."""
 
+    name = "progress"
+
     def __init__(self, end_time, terminal, log_seconds=60.0):
         super().__init__()
         self.end_time = end_time
         self.terminal = terminal
-        self.log_seconds = log_seconds
+        # rank 0's own clock, not the ranks' common one: a progress line needs no reduction
+        self.cadence = Cadence(wall_seconds=0.5 if terminal else log_seconds)
         self.bar = None
 
     def start(self, sim):
@@ -416,7 +485,8 @@ class Progress(Plugin):
             from tqdm import tqdm
             self.bar = tqdm(total=self.end_time, unit="s(sim)", bar_format=(
                 "{l_bar}{bar}| {n:.4f}/{total:.3f} s [{elapsed}<{remaining}] {postfix}"))
-        self.last_wall = self.last_log = wallclock.perf_counter()
+        self.last_wall = wallclock.perf_counter()
+        self.cadence.start(sim.time, self.last_wall)
         self.last_step = sim.step_count
         self.last_time = sim.time
 
@@ -424,11 +494,10 @@ class Progress(Plugin):
         self.start(sim)
 
     def after_step(self, sim):
-        if sim.domain.rank != 0:
-            return
         now = wallclock.perf_counter()
-        if now - self.last_wall < (0.5 if self.terminal else self.log_seconds):
+        if sim.domain.rank != 0 or not self.cadence.due(sim.time, wall=now):
             return
+        self.cadence.done(sim.time, now)
         elapsed = now - self.last_wall
         rate = (sim.step_count - self.last_step) / elapsed
         remaining = (self.end_time - sim.time) * elapsed / max(sim.time - self.last_time, 1e-30)
@@ -452,3 +521,4 @@ def _duration(seconds):
     minutes, seconds = divmod(int(seconds), 60)
     hours, minutes = divmod(minutes, 60)
     return f"{hours}:{minutes:02d}:{seconds:02d}"
+

@@ -221,7 +221,8 @@ class Simulation:
         tolerance = 1e-6 * self.case.time.courant * self.h / self.case.sound_speed
         if not self.plugins_started:
             for plugin in self.plugins:
-                state = self.plugin_states.get(type(plugin).__name__)
+                # checkpoints before the plugins had names keyed their states by class name
+                state = self.plugin_states.get(plugin.name, self.plugin_states.get(type(plugin).__name__))
                 if state is None:
                     plugin.start(self)
                 else:
@@ -242,7 +243,7 @@ class Simulation:
                     plugin.after_step(self)
                     if plugin.next_time <= self.time:
                         # else the next step would be shortened to land on a time already passed, forever
-                        raise RuntimeError(f"output plugin {type(plugin).__name__} left its next output time at "
+                        raise RuntimeError(f"output plugin {plugin.name} left its next output time at "
                                            f"{plugin.next_time:.9g} s, not after t = {self.time:.9g} s")
                 if self.stop_requested:
                     status = "interrupted"

@@ -114,9 +114,10 @@ def measure(args):
 def measure_case(args):
     """A case file's whole run loop, plugins and all, over args.span s of flow in args.repeats stretches, on
     COMM_WORLD; rank 0 returns the figures. The outputs go to a temporary folder, deleted afterwards."""
-    from parsph.cli import build_plugins, case_of_checkpoint, configure_threads
+    from parsph.cli import case_of_checkpoint, configure_threads
     from parsph.config import load_case
     from parsph.hdf5io import choose_mode
+    from parsph.plugins import build_outputs
     from parsph.solver import Simulation
 
     comm = MPI.COMM_WORLD
@@ -125,7 +126,7 @@ def measure_case(args):
     case = case_of_checkpoint(checkpoint, args.set) if checkpoint else load_case(args.case, args.set)
     folder = Path(comm.bcast(tempfile.mkdtemp(prefix="parsph_case_") if comm.Get_rank() == 0 else None))
     try:
-        plugins = build_plugins(case, folder, True, choose_mode(case.output.hdf5_mode))
+        plugins = build_outputs(case, folder, quiet=True, hdf5_mode=choose_mode(case.output.hdf5_mode))
         started = time.perf_counter()
         sim = Simulation(case, comm, plugins, checkpoint)
         first = time.perf_counter() - started

@@ -136,7 +136,7 @@ def test_a_plugin_that_does_not_schedule_its_next_output_stops_the_run_by_name(c
         def after_step(self, sim):
             pass  # next_time stays at the start time
 
-    sim = Simulation(tank_case(time={"end_time": 0.01}), comm, [Stuck()])
+    sim = Simulation(tank_case(time={"end_time": 0.01}), comm, [Stuck(interval=0.001)])
     with pytest.raises(RuntimeError, match="output plugin Stuck left its next output time at 0 s"):
         sim.run()
     assert sim.step_count == 1
