@@ -79,7 +79,8 @@ def restore(path, domain):
     else:
         lo, hi = np.linspace(0, counts.sum(), domain.size + 1).astype(np.int64)[domain.rank : domain.rank + 2]
     particles = ParticleSet(hi - lo)
-    particles.add_owned(**hdf5io.read_fields(path, list(FIELDS), slice(int(lo), int(hi))))
+    # a checkpoint from before a field was added lacks it: add_owned starts it at zero
+    particles.add_owned(**hdf5io.read_fields(path, list(FIELDS), slice(int(lo), int(hi)), missing_ok=True))
     if same_ranks:
         domain.set_cuts(attrs["cuts"])
         must_migrate = bool(attrs["must_migrate"])

@@ -118,6 +118,16 @@ SCHEMA = {
             non_negative=True),
         Key("repulsion_n1", int, 12, "-", "exponent n1 of the wall force (15)", positive=True),
         Key("repulsion_n2", int, 4, "-", "exponent n2 of the wall force (15)", positive=True),
+        Key("shifting", str, "none", "", "particle shifting: 'none', the paper's; 'fickian', each step a water "
+            "particle also moves by -shifting_coefficient h c0 dt grad C down the gradient of its particle "
+            "concentration C = sum_j V_j W_ij (Fickian shifting, Lind et al. 2012, at the speed scale c0 / 10 of "
+            "Sun et al. 2017), at most a tenth of a spacing, and not on a free surface (README, Schemes); with h "
+            "above the spacing the row below the surface is shifted outward",
+            choices=("none", "fickian")),
+        Key("shifting_coefficient", float, 0.2, "-", "the shifting's displacement per step over h c0 dt |grad C| "
+            "(Sun et al. 2017: 2 Ma = 0.2)", non_negative=True),
+        Key("shifting_surface", float, 1.5, "-", "no shifting where the divergence of position, sum_j V_j "
+            "(x_j - x_i) . grad W_ij (2 inside 2-D water, about 1 on its surface), is below this", non_negative=True),
         Key("initial_pressure", str, "hydrostatic", "", "initial water state: 'hydrostatic' density or 'uniform' rho0",
             choices=("hydrostatic", "uniform")),
     ),

@@ -7,10 +7,14 @@ reduction returns its input, through the same calls. Halo and migration traffic 
 narrower than the reach or empty), over a neighbourhood collective on a graph communicator: a step's
 messages do not grow with the rank count.
 """
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import numpy as np
 from mpi4py import MPI
 
-from .particles import FIELDS, FLUID
+from .particles import FIELDS, FLUID, ParticleSet
 
 # what a neighbour's kernels read of a halo particle before pass 1, and after it
 HALO_FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
@@ -29,7 +33,8 @@ class DecompositionError(RuntimeError):
 class Domain:
     """This rank's slab of the flume and the collective operations the solver needs."""
 
-    def __init__(self, comm, x_min, x_max, kernel_reach, skin, fixed_cuts=()):
+    def __init__(self, comm: MPI.Comm, x_min: float, x_max: float, kernel_reach: float, skin: float,
+                 fixed_cuts: Sequence[float] = ()) -> None:
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
@@ -53,7 +58,7 @@ class Domain:
         self._halo_counts = np.zeros(0, np.int64)
         self._halo_recv_counts = np.zeros(0, np.int64)
 
-    def set_cuts(self, cuts):
+    def set_cuts(self, cuts: np.ndarray) -> None:
         """Take these cuts (e.g. a checkpoint's); collective, like every change of the cuts."""
         self.cuts[:] = cuts
         self._find_partners()
@@ -79,13 +84,13 @@ class Domain:
         self.neighbourhood = self.comm.Create_dist_graph_adjacent(ranks, ranks, reorder=False)
 
     # ---- ownership ----------------------------------------------------------------------------------
-    def owner(self, x):
+    def owner(self, x: np.ndarray) -> np.ndarray:
         return np.searchsorted(self.cuts[1:-1], x, side="right")
 
-    def work(self, kind):
+    def work(self, kind: np.ndarray) -> np.ndarray:
         return np.where(kind == FLUID, 1.0, WALL_WORK)
 
-    def balance_cuts(self, x, kind):
+    def balance_cuts(self, x: np.ndarray, kind: np.ndarray) -> None:
         """Cuts at the quantiles of work, from one all-reduced histogram of x (the same on every rank)."""
         if self.size == 1 or self.fixed_cuts:
             return
@@ -96,7 +101,7 @@ class Domain:
         self.cuts[1:-1] = edges[1:][np.searchsorted(cumulative, targets)]
         self._find_partners()
 
-    def load_ratio(self, kind):
+    def load_ratio(self, kind: np.ndarray) -> float:
         """Busiest rank's work over the mean work."""
         loads = np.zeros(self.size)
         loads[self.rank] = self.work(kind).sum()
@@ -128,7 +133,7 @@ class Domain:
         (comm.Alltoallv if everyone else comm.Neighbor_alltoallv)(send, recv)
         return received, recv_counts
 
-    def migrate(self, particles):
+    def migrate(self, particles: ParticleSet) -> None:
         """Hand every owned particle outside this rank's slab to its owner, all fields, ids kept.
 
         Particles that drifted out of their slab go to a partner; after a re-cut they may belong anywhere, and
@@ -154,7 +159,7 @@ class Domain:
         P.keep_owned(keep)
         P.add_owned(**{name: received[:, c].astype(FIELDS[name]) for c, name in enumerate(names)})
 
-    def exchange_halo(self, particles):
+    def exchange_halo(self, particles: ParticleSet) -> None:
         """Append copies of the partners' owned particles within `reach` of this rank's slab as halo rows."""
         P = particles
         P.n_halo = P.n_ghost = 0
@@ -172,13 +177,13 @@ class Domain:
             P.arrays[name][P.n_owned : P.n_owned + n] = received[:, c]
         P.n_halo = n
 
-    def split_rows(self, n_owned):
+    def split_rows(self, n_owned: int) -> tuple[np.ndarray, np.ndarray]:
         """The owned rows other ranks hold as halo (since the last exchange), and the other owned rows."""
         sent = np.zeros(n_owned, bool)
         sent[self._halo_send] = True
         return np.flatnonzero(sent), np.flatnonzero(~sent)
 
-    def start_halo_update(self, particles, names=STRAIN_FIELDS):
+    def start_halo_update(self, particles: ParticleSet, names: Sequence[str] = STRAIN_FIELDS):
         """Start refreshing the named fields of the halo rows from their owners (the rows of the last
         exchange); the owners' rows must hold their new values. Returns what finish_halo_update needs."""
         if self.size == 1:
@@ -187,7 +192,7 @@ class Domain:
                                             self._halo_recv_counts, wait=False)
         return names, received, transfer
 
-    def finish_halo_update(self, particles, pending):
+    def finish_halo_update(self, particles: ParticleSet, pending) -> None:
         """Wait for a halo update started by start_halo_update and write it into the halo rows."""
         if pending is None:
             return
@@ -205,33 +210,33 @@ class Domain:
         return buffer
 
     # ---- reductions ---------------------------------------------------------------------------------
-    def min(self, value):
+    def min(self, value: float) -> float:
         return self.comm.allreduce(float(value), op=MPI.MIN)
 
-    def max(self, value):
+    def max(self, value: float) -> float:
         return self.comm.allreduce(float(value), op=MPI.MAX)
 
-    def drift_outside(self, x):
+    def drift_outside(self, x: np.ndarray) -> float:
         """How far the owned particles at x have drifted out of this rank's slab (0 while all are inside)."""
         if self.size == 1 or len(x) == 0:
             return 0.0
         return float(max(0.0, self.cuts[self.rank] - x.min(), x.max() - self.cuts[self.rank + 1]))
 
-    def max_all(self, values):
+    def max_all(self, values) -> np.ndarray:
         """Element-wise maximum over ranks of a float array."""
         values = np.ascontiguousarray(values, dtype=np.float64)
         out = np.empty_like(values)
         self.comm.Allreduce(values, out, op=MPI.MAX)
         return out
 
-    def sum(self, values):
+    def sum(self, values) -> np.ndarray:
         """Element-wise sum over ranks of a float array."""
         values = np.ascontiguousarray(values, dtype=np.float64)
         out = np.empty_like(values)
         self.comm.Allreduce(values, out, op=MPI.SUM)
         return out
 
-    def check_particles(self, gid, expected_count, expected_checksum, step):
+    def check_particles(self, gid: np.ndarray, expected_count: int, expected_checksum: float, step: int) -> None:
         """Stop with the rank and step if the global particle count or id checksum changed."""
         local = np.array([len(gid), float(np.sum(gid, dtype=np.float64))])
         total = self.sum(local)

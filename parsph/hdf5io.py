@@ -126,10 +126,13 @@ def read_attrs(path):
         return {name: _python_value(value) for name, value in f.attrs.items()}
 
 
-def read_fields(path, names=None, rows=slice(None)):
-    """The named datasets at the root (all when None), rows `rows` of each."""
+def read_fields(path, names=None, rows=slice(None), missing_ok=False):
+    """The named datasets at the root (all when None), rows `rows` of each; with missing_ok, those of the names
+    the file has."""
     with h5py.File(path, "r") as f:
         names = names or [name for name in f if isinstance(f[name], h5py.Dataset)]
+        if missing_ok:
+            names = [name for name in names if name in f]
         return {name: f[name][rows] for name in names}
 
 

@@ -22,6 +22,8 @@ m_j/rho_ij (v_j - v_i) W_ij is antisymmetric, so the smoothing conserves momentu
 velocity the sum was taken with; near a wall the ghosts (normal velocity reversed, tangential kept) make it
 damp the motion toward the wall, not along it.
 """
+import math
+
 import numba
 
 from .particles import FLUID, WALL
@@ -52,6 +54,23 @@ def drift(n, kind, x, y, vx, vy, xsph_x, xsph_y, eps, dt):
         elif kind[i] == WALL:
             x[i] += dt * vx[i]
             y[i] += dt * vy[i]
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def shift(n, kind, x, y, grad_c_x, grad_c_y, div_r, length, limit, surface):
+    """Fickian particle shifting: water moves by -length grad C (length = coefficient h c0 dt), at most `limit`,
+    where its divergence of position is at least `surface` (away from a free surface, where grad C points into
+    the water and would pull the surface apart)."""
+    for i in numba.prange(n):
+        if kind[i] == FLUID and div_r[i] >= surface:
+            sx = -length * grad_c_x[i]
+            sy = -length * grad_c_y[i]
+            size = math.sqrt(sx * sx + sy * sy)
+            if size > limit:
+                sx *= limit / size
+                sy *= limit / size
+            x[i] += sx
+            y[i] += sy
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)

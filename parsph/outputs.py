@@ -1,4 +1,6 @@
 """Output plugins of the main loop: CSV and HDF5 series, particle files and VTK, checkpoints, run.json, progress."""
+from __future__ import annotations
+
 import csv
 import json
 import logging
@@ -7,12 +9,16 @@ import os
 import platform
 import time as wallclock
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import __version__, checkpoint
 from .hdf5io import file_attributes, temporary_name, write_particles
 from .xdmf import write_run_collections
+
+if TYPE_CHECKING:
+    from .solver import Simulation
 
 log = logging.getLogger("parsph")
 
@@ -26,7 +32,7 @@ class Cadence:
     of outputs; a time within a billionth of an interval counts as reached.
     """
 
-    def __init__(self, interval=math.inf, steps=0, wall_seconds=None):
+    def __init__(self, interval: float = math.inf, steps: int = 0, wall_seconds: float | None = None) -> None:
         self.interval = interval
         self.steps = steps
         self.wall_seconds = wall_seconds
@@ -34,21 +40,21 @@ class Cadence:
         self.next_time = math.inf
         self.last_wall = 0.0
 
-    def slack(self):
+    def slack(self) -> float:
         return 1e-9 * self.interval if math.isfinite(self.interval) else 0.0
 
-    def start(self, time, wall=0.0):
+    def start(self, time: float, wall: float = 0.0) -> None:
         """Due at once (when it has an interval); the wall clock counts from `wall`."""
         self.origin = time
         self.next_time = time if math.isfinite(self.interval) else math.inf
         self.last_wall = wall
 
-    def due(self, time, step=0, wall=0.0):
+    def due(self, time: float, step: int = 0, wall: float = 0.0) -> bool:
         return (time >= self.next_time - self.slack()
                 or bool(self.steps and step % self.steps == 0)
                 or (self.wall_seconds is not None and wall - self.last_wall >= self.wall_seconds))
 
-    def done(self, time, wall=0.0):
+    def done(self, time: float, wall: float = 0.0) -> None:
         """The output due at `time` was written: the next is at the first multiple of the interval after it."""
         if math.isfinite(self.interval):
             k = math.floor((time - self.origin) / self.interval + 1e-9) + 1
@@ -60,7 +66,7 @@ class Cadence:
     def state(self):
         return {"next_time": self.next_time, "origin": self.origin}
 
-    def resume(self, state, wall=0.0):
+    def resume(self, state: dict, wall: float = 0.0) -> None:
         """Continue from state(); a checkpoint from before the origin was kept counts from its next time."""
         self.next_time = state["next_time"]
         self.origin = state.get("origin", self.next_time)
@@ -78,45 +84,45 @@ class Plugin:
 
     name = ""
 
-    def __init__(self, interval=math.inf):
+    def __init__(self, interval: float = math.inf) -> None:
         self.name = self.name or type(self).__name__
         self.cadence = Cadence(interval)
 
     @property
-    def interval(self):
+    def interval(self) -> float:
         return self.cadence.interval
 
     @interval.setter
-    def interval(self, value):
+    def interval(self, value: float) -> None:
         self.cadence.interval = value
 
     @property
-    def next_time(self):
+    def next_time(self) -> float:
         """The next simulated time this plugin must see; the main loop shortens a step to land on it."""
         return self.cadence.next_time
 
-    def start(self, sim):
+    def start(self, sim: Simulation) -> None:
         self.cadence.start(sim.time, sim.wall_clock)
         self.after_step(sim)
 
-    def state(self):
+    def state(self) -> dict:
         return self.cadence.state()
 
-    def resume(self, sim, state):
+    def resume(self, sim: Simulation, state: dict) -> None:
         self.cadence.resume(state, sim.wall_clock)
 
-    def after_step(self, sim):
+    def after_step(self, sim: Simulation) -> None:
         if self.cadence.due(sim.time, sim.step_count, sim.wall_clock):
             self.write(sim)
             self.cadence.done(sim.time, sim.wall_clock)
 
-    def write(self, sim):
+    def write(self, sim: Simulation) -> None:
         pass
 
-    def finalise(self, sim, status):
+    def finalise(self, sim: Simulation, status: str) -> None:
         pass
 
-    def summary(self, sim):
+    def summary(self, sim: Simulation) -> dict:
         """Figures for run.json (merged at its top level by RunRecord); none by default."""
         return {}
 

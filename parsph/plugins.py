@@ -1,15 +1,19 @@
 """The registry of the main loop's outputs: each plugin by name, the outputs it needs, and how a case builds it."""
+from __future__ import annotations
+
 import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from .gauges import Gauges
-from .outputs import BodyForces, Checkpoint, CSVSeries, DiagnosticsCSV, ParticleOutput, Progress, RunRecord, SeriesHDF5
+from .outputs import (BodyForces, Checkpoint, CSVSeries, DiagnosticsCSV, ParticleOutput, Plugin, Progress, RunRecord,
+                      SeriesHDF5)
 
 AFTER_ALL = "*"
 REGISTRY = {}
 
 
-def output(name, after=()):
+def output(name: str, after: Iterable[str] | str = ()) -> Callable:
     """Register `factory(case, out_dir, options, needs) -> Plugin or None` as the output called `name`.
 
     Plugins act after a step in the order they were registered. `after` names the outputs this one needs,
@@ -28,7 +32,7 @@ def output(name, after=()):
     return register
 
 
-def build_outputs(case, out_dir, **options):
+def build_outputs(case, out_dir: str | Path, **options) -> list[Plugin]:
     """The plugins of a run: each registered output the case asks for, in registration order, those declared
     AFTER_ALL last."""
     built = {}
@@ -43,7 +47,7 @@ def build_outputs(case, out_dir, **options):
     return list(built.values())
 
 
-def find(plugins, name):
+def find(plugins: Iterable[Plugin], name: str) -> Plugin | None:
     """The plugin called `name` among `plugins`, or None."""
     return next((p for p in plugins if p.name == name), None)
 

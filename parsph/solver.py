@@ -1,6 +1,11 @@
 """The simulation: builds the particle set from a case and advances it; the main loop reads like the physics."""
+from __future__ import annotations
+
 import math
 import time as wallclock
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
@@ -10,15 +15,23 @@ from .checkpoint import RunCounters
 from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch
 from .formulas import sound_speed, tait_coefficient, tait_pressure
-from .integrator import drift, kick, smooth_velocity
+from .integrator import drift, kick, shift, smooth_velocity
 from .ledger import ParticleLedger
 from .particles import FLUID, WALL
 from .probes import Probes
 from .walls import Walls
 
+if TYPE_CHECKING:
+    from mpi4py import MPI
+
+    from .config import Case
+    from .outputs import Plugin
+
 # steps between reorderings of the owned rows by cell: in 10 steps a particle moves a small fraction of a cell,
 # so the neighbour loops kept their speed (benchmark.py) while the reordering's cost fell tenfold
 SORT_INTERVAL = 10
+# the largest shift of a step, in spacings: shifting mends disorder over many steps, never jumps a particle
+SHIFT_LIMIT = 0.1
 
 
 class BlowUp(RuntimeError):
@@ -51,7 +64,8 @@ def water_extremes(n, kind, vx, vy, rho, ax, ay, rho0):
 class Simulation:
     """Particles, walls and the step of the paper's WCSPH scheme on this rank's part of the domain."""
 
-    def __init__(self, case, comm, plugins=(), checkpoint_path=None):
+    def __init__(self, case: Case, comm: MPI.Comm, plugins: Sequence[Plugin] = (),
+                 checkpoint_path: str | Path | None = None) -> None:
         """Build the case's initial state, or continue from a checkpoint file written by `checkpoint.save`."""
         self.case = case
         self.plugins = list(plugins)
@@ -98,21 +112,21 @@ class Simulation:
             self.walls.move_to(self.time)
 
     @property
-    def time(self):
+    def time(self) -> float:
         return self.counters.time
 
     @property
-    def step_count(self):
+    def step_count(self) -> int:
         return self.counters.step
 
-    def evaluate(self):
+    def evaluate(self) -> None:
         """Accelerations, density rates and XSPH sums of the owned water at the current (predicted) state."""
         n = self.evaluation.evaluate(self.particles, self.domain)
         self.counters.evaluations += 1
         self.counters.particle_evaluations += n
 
     # ---- the time step ------------------------------------------------------------------------------
-    def update_domain(self):
+    def update_domain(self) -> None:
         """Drop water that left the domain box, hand particles to their owners, keep them sorted by cell."""
         P = self.particles
         self.ledger.remove_escaped(P, self.box, self.virtual_limits)
@@ -133,18 +147,23 @@ class Simulation:
                 P.permute_owned(self.evaluation.grid.sorted_by_cell(P.x, P.y, P.n_owned, P.kind, WALL))
         P.n_halo = P.n_ghost = 0
 
-    def step(self, dt):
+    def step(self, dt: float) -> None:
         """Advance by dt with kick-drift-kick (see parsph.integrator)."""
         self.update_domain()
         P = self.particles
         n = P.n_owned
         vx_half, vy_half, rho_half = (self.scratch.get(name, n) for name in ("vx_half", "vy_half", "rho_half"))
-        smoothing = self.case.sph.xsph == "velocity"
+        s = self.case.sph
+        smoothing = s.xsph == "velocity"
         eps = self.case.xsph_eps_applied(dt)
         phase = self.timers.phase
         with phase("integration"):
             kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
             drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, 0.0 if smoothing else eps, dt)
+            if s.shifting == "fickian":
+                shift(n, P.kind, P.x, P.y, P.grad_c_x, P.grad_c_y, P.div_r,
+                      s.shifting_coefficient * self.h * self.case.sound_speed * dt, SHIFT_LIMIT * s.spacing,
+                      s.shifting_surface)
             kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
         self.counters.time += dt
         self.walls.move_to(self.time)
@@ -158,7 +177,7 @@ class Simulation:
         with phase("reductions"):
             self.check_health()
 
-    def next_dt(self):
+    def next_dt(self) -> float:
         """The case's fixed dt, or the CFL bound (17) and the force bound, reduced over ranks (by the health
         check's reduction when it has just seen this state)."""
         if self.case.fixed_dt is not None:
@@ -169,7 +188,7 @@ class Simulation:
         _, _, rho_max, a2 = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
         return self.domain.min(self.local_dt_bound(rho_max, a2))
 
-    def local_dt_bound(self, rho_max, a2_max):
+    def local_dt_bound(self, rho_max: float, a2_max: float) -> float:
         """This rank's time-step bound from its densest water (the fastest sound) and largest acceleration."""
         time = self.case.time
         p_max = tait_pressure(rho_max, self.rho0, self.b_eos, self.gamma)
@@ -179,7 +198,7 @@ class Simulation:
             dt = min(dt, time.force_factor * math.sqrt(self.h / math.sqrt(a2_max)))
         return dt
 
-    def check_health(self):
+    def check_health(self) -> None:
         """Stop on a non-finite value or a speed above the bound; note whether migration is due."""
         P = self.particles
         speed2, rho_min, rho_max, a2 = water_extremes(P.n_owned, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, self.rho0)
@@ -207,7 +226,7 @@ class Simulation:
                          f"the bound {self.case.max_speed:.4g} m/s ([output] max_speed) or a non-finite value"
                          f"{detail}")
 
-    def run(self, until=None):
+    def run(self, until: float | None = None) -> str:
         """Step to the case's end time, calling each plugin when its output is due; returns the status.
 
         With `until` before the end time, the loop pauses there ("paused") without finalising the plugins, and

@@ -168,8 +168,8 @@ def validate_buchner(args, out):
         ax.set_ylim(-0.5, 3.0)
         ax.set_ylabel(r"$p / \rho g H$")
         ax.legend(fontsize=8, loc="upper right")
-    axes[1].set_xlabel(r"T = t $\sqrt{g/H}$")
-    axes[1].set_xlim(0, 6)
+    axes[-1].set_xlabel(r"T = t $\sqrt{g/H}$")
+    axes[-1].set_xlim(0, 6)
     fig.tight_layout()
     fig.savefig(out / "validation_buchner.png", dpi=120)
 
