@@ -26,6 +26,7 @@ import eps_study  # noqa: E402
 import plot_forces  # noqa: E402
 import report  # noqa: E402
 import snapshots  # noqa: E402
+import stacked  # noqa: E402
 import suction  # noqa: E402
 
 from parsph.config import CaseError, validate  # noqa: E402
@@ -371,3 +372,16 @@ def test_suction_reads_the_lift_and_the_underside_pressure_of_the_run(run_dir, t
     out = tmp_path / "lift.png"
     suction.main([str(run_dir), str(run_dir), "--array", "under", "--out", str(out)])
     assert Image.open(out).size[0] > 500
+
+
+def test_stacked_particles_are_those_within_the_radius_of_another_and_a_run_is_counted_per_file(run_dir, capsys):
+    ix, iy = np.meshgrid(np.arange(10), np.arange(10))
+    x, y = 0.01 * ix.ravel(), 0.01 * iy.ravel()
+    x, y = np.append(x, [0.0203, 0.05]), np.append(y, [0.0301, 0.0500])  # one near (2, 3), one on (5, 5)
+    mask = stacked.stacked(x, y, 0.001)
+    assert sorted(np.flatnonzero(mask)) == [32, 55, 100, 101]
+    rows = stacked.census(run_dir)
+    assert len(rows) == len(output_times(run_dir)) and rows[0][1] == 0  # the initial lattice has none
+    assert all(0 <= near <= count for _, count, near in rows)
+    stacked.main([str(run_dir), "--every", "2"])
+    assert capsys.readouterr().out.count("within 0.1 spacing of another") == len(rows[::2])
