@@ -151,7 +151,8 @@ class ForceEvaluation:
         g = self.grid
         pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, self.case.sph.spacing, g.cell_of,
                  g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
-                 P.grad_c_x, P.grad_c_y, P.div_r, P.n_neigh, listed, n_listed, self.diffusion, self.rho_diffused)
+                 P.grad_c_x, P.grad_c_y, P.div_r, P.n_neigh, listed, n_listed, self.diffusion, self.rho_diffused,
+                 self.case.sph.shifting != "none")
 
     def diffused_density(self, P):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or

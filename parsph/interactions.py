@@ -12,7 +12,7 @@ from .particles import FLUID, WALL
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, order, ncx, ncy, span,
              drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, div_r, n_neigh, listed, n_listed, diffusion,
-             rho_diffused):
+             rho_diffused, concentration):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
     `targets`.
 
@@ -25,9 +25,9 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
     (the density, or its part above the hydrostatic): 2 sum_j V_j (f_i - f_j) x_ij . grad W_ij / r_ij^2 is
     the SPH Laplacian of f, and its pair terms are antisymmetric, so sum_i V_i drho_i is unchanged.
 
-    For the particle shifting: the gradient of the particle concentration, grad C = sum_j V_j grad_i W_ij, and
-    the divergence of position, sum_j V_j (x_j - x_i) . grad_i W_ij (2 in the bulk of 2-D water, less near a
-    free surface), both over water and ghosts.
+    With `concentration` (for the particle shifting): the gradient of the particle concentration,
+    grad C = sum_j V_j grad_i W_ij, and the divergence of position, sum_j V_j (x_j - x_i) . grad_i W_ij (2 in the
+    bulk of 2-D water, less near a free surface), both over water and ghosts; left untouched without.
 
     The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
     2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their
@@ -88,9 +88,10 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
                     laplacian += (fi - rho_diffused[j]) * f
                 wx = f * dx
                 wy = f * dy
-                cx += wx
-                cy += wy
-                spread -= f * r2
+                if concentration:
+                    cx += wx
+                    cy += wy
+                    spread -= f * r2
                 gxx += dvx * wx
                 gxy += dvy * wx
                 gyx += dvx * wy
@@ -105,9 +106,10 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
         sxy[i] = gxy + gyx
         xsph_x[i] = sx
         xsph_y[i] = sy
-        grad_c_x[i] = cx
-        grad_c_y[i] = cy
-        div_r[i] = spread
+        if concentration:
+            grad_c_x[i] = cx
+            grad_c_y[i] = cy
+            div_r[i] = spread
         n_neigh[i] = count
         n_listed[i] = n_list
 

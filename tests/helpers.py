@@ -122,6 +122,5 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None):
     pass_one(np.arange(n), x, y, vx, vy, rho, m, np.full(n, FLUID, np.int8), h, h, grid.cell_of, grid.cell_start,
              grid.order, grid.ncx, grid.ncy, grid.span, out["drho"], out["sxx"], out["sxy"], out["syy"],
              out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["div_r"], n_neigh, listed, n_listed,
-             diffusion,
-             rho if rho_diffused is None else rho_diffused)
+             diffusion, rho if rho_diffused is None else rho_diffused, True)
     return out

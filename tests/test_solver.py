@@ -31,7 +31,7 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     listed, n_listed = np.zeros((2, 8), np.int32), np.zeros(2, np.int32)
     pass_one(np.arange(2), x, y, vx, vy, rho, m, kind, h, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
              out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["div_r"], n_neigh, listed, n_listed,
-             0.0, rho)
+             0.0, rho, False)
     reaction = np.zeros((2, 1, 3))
     factors = [np.zeros(2) for _ in range(5)]
     particle_factors(2, p, rho, out["sxx"], out["sxy"], out["syy"], 1.0e5, 7.0, 0.0, *factors)
