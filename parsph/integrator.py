@@ -8,6 +8,7 @@ and Springel (2010) do, which keeps the scheme second order for them too. One st
 
     kick:    v^{n+1/2} = v^n + dt/2 a^n,           rho^{n+1/2} = rho^n + dt/2 drho^n
     drift:   x^{n+1}   = x^n + dt v^{n+1/2}        ('position' XSPH: + dt eps xsph^n)
+    shift:   x^{n+1}  += -A h c0 dt grad C^n        (with [sph] shifting, see shift)
     predict: v*        = v^{n+1/2} + dt/2 a^n,     rho* likewise; then evaluate a^{n+1}, drho^{n+1}, xsph^{n+1}
     kick:    v^{n+1}   = v^{n+1/2} + dt/2 a^{n+1}, rho^{n+1} likewise
     smooth:  v^{n+1}  += eps xsph^{n+1}             ('velocity' XSPH, the paper's (13))
