@@ -7,7 +7,7 @@ from contextlib import contextmanager
 import numba
 import numpy as np
 
-from .formulas import tait_density, tait_pressure
+from .formulas import SUPPORT, tait_density, tait_pressure
 from .interactions import particle_factors, pass_one, pass_two
 from .neighbours import CellGrid
 from .particles import FLUID, GHOST, WALL
@@ -81,10 +81,10 @@ class ForceEvaluation:
         self.diffusion = (2.0 * s.density_diffusion_delta * self.h * case.sound_speed
                           if s.density_diffusion != "none" else 0.0)
         self.ghost_gravity_head = case.fluid.gravity if s.ghost_pressure == "hydrostatic" else 0.0
-        self.grid = CellGrid(*box, 2.0 * self.h)
-        # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours within 2h,
+        self.grid = CellGrid(*box, SUPPORT * self.h)
+        # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours in the support,
         # plus the virtual particles; widened whenever a particle has more
-        self.list_room = int(1.5 * math.pi * (2.0 * s.h_over_dx) ** 2) + 8
+        self.list_room = int(1.5 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 8
         self.reaction = np.zeros((0, len(walls.bodies), 3))
 
     def evaluate(self, P, domain):

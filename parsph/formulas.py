@@ -5,6 +5,11 @@ import numba
 
 inline = numba.njit(inline="always", fastmath=True, cache=True)
 
+# the space the kernels work in, and the cubic spline's support in smoothing lengths (W = 0 from 2h on): every
+# neighbour reach, halo depth and grid cell of the solver is derived from these two
+DIMENSION = 2
+SUPPORT = 2.0
+
 
 @inline
 def kernel_norm(h, dim):

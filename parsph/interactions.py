@@ -4,7 +4,8 @@ import math
 import numba
 import numpy as np
 
-from .formulas import artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed, wall_repulsion
+from .formulas import (DIMENSION, SUPPORT, artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
+                       wall_repulsion)
 from .neighbours import row_range, stencil
 from .particles import FLUID, WALL
 
@@ -34,8 +35,8 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
     number; the row's last slot takes every candidate's write once the row is full, so when n_listed[i]
     reaches the row's length the caller widens the table and repeats the pass.
     """
-    norm = kernel_norm(h, 2)
-    reach2 = 4.0 * h * h
+    norm = kernel_norm(h, DIMENSION)
+    reach2 = (SUPPORT * h) ** 2
     r0_2 = r0 * r0
     # below any spacing: keeps dW/dr / r finite for a particle and itself (whose terms vanish: v_j - v_i = 0)
     r_tiny = 1e-9 * h
@@ -139,7 +140,7 @@ def pass_two(n_targets, x, y, vx, vy, rho, m, kind, body, h, listed, n_listed, c
     and virtual particles: the negative of their force on i, times m_i, applied on the wall line.
     `c_sound`, `p_over_rho2` and `tau_*` come from particle_factors.
     """
-    norm = kernel_norm(h, 2)
+    norm = kernel_norm(h, DIMENSION)
     n_bodies = reaction.shape[1]
     for i in numba.prange(n_targets):
         for b in range(n_bodies):
@@ -205,8 +206,8 @@ def kernel_sums(px, py, x, y, m, rho, kind, values, n_sources, h, cell_of_point,
     """Kernel-weighted sums of `values` (rows = particles) at points, over the water among the first
     n_sources rows: sum_j V_j W(x - x_j) values_j and sum_j V_j W(x - x_j), for Shepard interpolation
     once summed over ranks."""
-    norm = kernel_norm(h, 2)
-    reach2 = 4.0 * h * h
+    norm = kernel_norm(h, DIMENSION)
+    reach2 = (SUPPORT * h) ** 2
     n_points = px.shape[0]
     n_values = values.shape[1]
     sums = np.zeros((n_points, n_values))

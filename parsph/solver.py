@@ -14,7 +14,7 @@ from . import checkpoint, geometry
 from .checkpoint import RunCounters
 from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch
-from .formulas import sound_speed, tait_coefficient, tait_pressure
+from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_pressure
 from .integrator import drift, kick, shift, smooth_velocity
 from .ledger import ParticleLedger
 from .particles import FLUID, WALL
@@ -81,7 +81,7 @@ class Simulation:
         self.scratch = Scratch()
         self.evaluation = ForceEvaluation(case, self.box, self.walls, geo.surface_height, self.b_eos, self.timers,
                                           self.scratch)
-        halo_depth = (4.0 if self.evaluation.wide_halo else 2.0) * self.h
+        halo_depth = (2.0 if self.evaluation.wide_halo else 1.0) * SUPPORT * self.h
         self.domain = Domain(comm, self.box[0], self.box[1], halo_depth, 0.25 * case.sph.spacing,
                              case.parallel.cuts)
         self.probes = Probes(self)
