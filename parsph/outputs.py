@@ -84,9 +84,9 @@ class Plugin:
 
     name = ""
 
-    def __init__(self, interval: float = math.inf) -> None:
+    def __init__(self, interval: float = math.inf, cadence: Cadence | None = None) -> None:
         self.name = self.name or type(self).__name__
-        self.cadence = Cadence(interval)
+        self.cadence = cadence or Cadence(interval)
 
     @property
     def interval(self) -> float:
@@ -350,8 +350,8 @@ class Checkpoint(Plugin):
     name = "checkpoint"
 
     def __init__(self, out_dir, every_steps, every_minutes, keep, mode, plugins):
-        super().__init__()
-        self.cadence = Cadence(steps=every_steps, wall_seconds=60.0 * every_minutes if every_minutes else None)
+        wall_seconds = 60.0 * every_minutes if every_minutes else None
+        super().__init__(cadence=Cadence(steps=every_steps, wall_seconds=wall_seconds))
         self.folder = Path(out_dir) / "checkpoints"
         self.keep = keep
         self.mode = mode
@@ -479,11 +479,10 @@ class Progress(Plugin):
     name = "progress"
 
     def __init__(self, end_time, terminal, log_seconds=60.0):
-        super().__init__()
+        # rank 0's own clock, not the ranks' common one: a progress line needs no reduction
+        super().__init__(cadence=Cadence(wall_seconds=0.5 if terminal else log_seconds))
         self.end_time = end_time
         self.terminal = terminal
-        # rank 0's own clock, not the ranks' common one: a progress line needs no reduction
-        self.cadence = Cadence(wall_seconds=0.5 if terminal else log_seconds)
         self.bar = None
 
     def start(self, sim):
@@ -527,4 +526,3 @@ def _duration(seconds):
     minutes, seconds = divmod(int(seconds), 60)
     hours, minutes = divmod(minutes, 60)
     return f"{hours}:{minutes:02d}:{seconds:02d}"
-

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+from snapshots import girder_box
 
 from parsph.neighbours import CellGrid, count_pairs_within
 
@@ -31,11 +32,7 @@ def census(run_dir, within=0.1, every=1):
     """[(time, stacked water particles, of which near the girder)] over every `every`-th particle file."""
     run_dir = Path(run_dir)
     case = json.loads((run_dir / "run.json").read_text())["case"]
-    g = case["geometry"]
-    box = None
-    if g.get("girder"):
-        box = (g["girder_x"], g["girder_x"] + g["girder_width"], g["girder_bottom"],
-               g["girder_bottom"] + g["girder_depth"])
+    box = girder_box(case)
     rows = []
     for path in sorted((run_dir / "particles").glob("particles_*.h5"))[::every]:
         with h5py.File(path, "r") as f:
