@@ -98,8 +98,8 @@ SCHEMA = {
             "spread studies", non_negative=True),
         Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
         Key("scheme", str, "paper", "", "'paper': the paper's method, every key below at its default; 'modern': "
-            "density_diffusion = 'fourtakas' and wall_layout = 'surface_fitted' unless the case sets them (README, "
-            "Schemes)", choices=("paper", "modern")),
+            "density_diffusion = 'fourtakas', wall_layout = 'surface_fitted' and shifting = 'fickian' unless the case "
+            "sets them (README, Schemes)", choices=("paper", "modern")),
         Key("density_diffusion", str, "none", "", "a diffusion term in the continuity equation (5), delta h c0 "
             "times a Laplacian of the density over the water neighbours: 'none', the paper's; 'molteni' (Molteni & "
             "Colagrossi 2009); 'fourtakas', the same with each particle's hydrostatic density below the initial "
@@ -121,13 +121,15 @@ SCHEMA = {
         Key("shifting", str, "none", "", "particle shifting: 'none', the paper's; 'fickian', each step a water "
             "particle also moves by -shifting_coefficient h c0 dt grad C down the gradient of its particle "
             "concentration C = sum_j V_j W_ij (Fickian shifting, Lind et al. 2012, at the speed scale c0 / 10 of "
-            "Sun et al. 2017), at most a tenth of a spacing, and not on a free surface (README, Schemes); with h "
-            "above the spacing the row below the surface is shifted outward",
+            "Sun et al. 2017), at most a tenth of a spacing, and only where C is at least shifting_concentration "
+            "(README, Schemes)",
             choices=("none", "fickian")),
         Key("shifting_coefficient", float, 0.2, "-", "the shifting's displacement per step over h c0 dt |grad C| "
             "(Sun et al. 2017: 2 Ma = 0.2)", non_negative=True),
-        Key("shifting_surface", float, 1.5, "-", "no shifting where the divergence of position, sum_j V_j "
-            "(x_j - x_i) . grad W_ij (2 inside 2-D water, about 1 on its surface), is below this", non_negative=True),
+        Key("shifting_concentration", float, 0.98, "-", "no shifting where the particle concentration C = "
+            "sum_j V_j W_ij (with the particle's own term) is below this: C is 1 inside the water, about 1/2 on a "
+            "free surface and below 1 wherever the kernel is cut off by air or the particles stand sparser than "
+            "their volumes, where a shift would swell the water (README, Schemes)", non_negative=True),
         Key("initial_pressure", str, "hydrostatic", "", "initial water state: 'hydrostatic' density or 'uniform' rho0",
             choices=("hydrostatic", "uniform")),
     ),
@@ -391,12 +393,21 @@ def _resolve_gauges(tables, source):
 
 
 # what [sph] scheme sets, for the keys a case leaves out
-SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted"}}
+SCHEMES = {"paper": {},
+           "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted", "shifting": "fickian"}}
 
 
 def validate(raw, source="<case>"):
     """Validate a case as nested dicts (as read from TOML) and resolve its defaults."""
     sph = raw.get("sph")
+    if isinstance(sph, dict) and "shifting_surface" in sph:
+        # a threshold on the divergence of position, replaced by shifting_concentration the day it came: inert
+        # without shifting, so the checkpoints of that code restart
+        if sph.get("shifting", "none") != "none":
+            raise CaseError(f"{source}: [sph] shifting_surface was replaced by shifting_concentration, a threshold on "
+                            "the particle concentration (README, Schemes): remove it")
+        sph = {key: value for key, value in sph.items() if key != "shifting_surface"}
+        raw = {**raw, "sph": sph}
     if isinstance(sph, dict) and sph.get("scheme") in SCHEMES:
         raw = {**raw, "sph": {**SCHEMES[sph["scheme"]], **sph}}
     for section in raw:

@@ -80,8 +80,8 @@ class ForceEvaluation:
         # the density diffusion's 2 delta h c0 (pass_one), 0 without it
         self.diffusion = (2.0 * s.density_diffusion_delta * self.h * case.sound_speed
                           if s.density_diffusion != "none" else 0.0)
-        # pass 1 sums the concentration gradient only for a case that shifts its particles
-        self.concentration = s.shifting != "none"
+        # pass 1 sums the particle concentration and its gradient only for a case that shifts its particles
+        self.shifting = s.shifting != "none"
         self.ghost_gravity_head = case.fluid.gravity if s.ghost_pressure == "hydrostatic" else 0.0
         self.grid = CellGrid(*box, SUPPORT * self.h)
         # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours in the support,
@@ -153,8 +153,8 @@ class ForceEvaluation:
         g = self.grid
         pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, self.case.sph.spacing, g.cell_of,
                  g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
-                 P.grad_c_x, P.grad_c_y, P.div_r, P.n_neigh, listed, n_listed, self.diffusion, self.rho_diffused,
-                 self.concentration)
+                 P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.n_neigh, listed, n_listed,
+                 self.diffusion, self.rho_diffused, self.shifting)
 
     def diffused_density(self, P):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or

@@ -58,20 +58,29 @@ def drift(n, kind, x, y, vx, vy, xsph_x, xsph_y, eps, dt):
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def shift(n, kind, x, y, grad_c_x, grad_c_y, div_r, length, limit, surface):
+def shift(n, kind, x, y, rho, grad_c_x, grad_c_y, concentration, density_along_shift, length, limit, least):
     """Fickian particle shifting: water moves by -length grad C (length = coefficient h c0 dt), at most `limit`,
-    where its divergence of position is at least `surface` (away from a free surface, where grad C points into
-    the water and would pull the surface apart)."""
+    where its concentration C is at least `least`, and takes the density of where it lands, to first order
+    (rho += delta x . grad rho).
+
+    Why the density: in still water the density grows with depth while a lattice's spacing does not, so the
+    particles' volumes m / rho shrink downward and grad C points up: the shift moves the water down, and a
+    particle that kept its density would carry a pressure from higher up (the still tank at 2.5 mm read 1.9 %
+    low at mid-depth without this).
+
+    Why not below: there the kernel is cut off by air (a free surface, where grad C points into the water
+    whatever the order) or the particles stand sparser than their volumes, and a shift down grad C moves water
+    outward: it swells, and its continuity-equation density does not see it. A crowded particle has C above 1
+    and is shifted."""
     for i in numba.prange(n):
-        if kind[i] == FLUID and div_r[i] >= surface:
+        if kind[i] == FLUID and concentration[i] >= least:
             sx = -length * grad_c_x[i]
             sy = -length * grad_c_y[i]
             size = math.sqrt(sx * sx + sy * sy)
-            if size > limit:
-                sx *= limit / size
-                sy *= limit / size
-            x[i] += sx
-            y[i] += sy
+            scale = min(1.0, limit / size) if size > 0.0 else 1.0
+            x[i] += scale * sx
+            y[i] += scale * sy
+            rho[i] += scale * length * density_along_shift[i]
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)

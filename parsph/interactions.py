@@ -12,8 +12,8 @@ from .particles import FLUID, WALL
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, order, ncx, ncy, span,
-             drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, div_r, n_neigh, listed, n_listed, diffusion,
-             rho_diffused, concentration):
+             drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, concentration, density_along_shift, n_neigh,
+             listed, n_listed, diffusion, rho_diffused, shifting):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
     `targets`.
 
@@ -26,9 +26,11 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
     (the density, or its part above the hydrostatic): 2 sum_j V_j (f_i - f_j) x_ij . grad W_ij / r_ij^2 is
     the SPH Laplacian of f, and its pair terms are antisymmetric, so sum_i V_i drho_i is unchanged.
 
-    With `concentration` (for the particle shifting): the gradient of the particle concentration,
-    grad C = sum_j V_j grad_i W_ij, and the divergence of position, sum_j V_j (x_j - x_i) . grad_i W_ij (2 in the
-    bulk of 2-D water, less near a free surface), both over water and ghosts; left untouched without.
+    With `shifting`: the particle concentration C = V_i W(0) + sum_j V_j W_ij
+    (1 inside the water, about 1/2 on a free surface, above 1 where particles crowd) and its gradient
+    grad C = sum_j V_j grad_i W_ij, both over water and ghosts, and the density's rate of change along the shift's
+    direction -grad C, -grad C . grad rho with grad rho = sum_j V_j (rho_j - rho_i) grad_i W_ij; left untouched
+    without.
 
     The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
     2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their
@@ -61,7 +63,9 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
         sy = 0.0
         cx = 0.0
         cy = 0.0
-        spread = 0.0
+        rx = 0.0
+        ry = 0.0
+        filled = m[i] / rhoi * kernel_w(0.0, h, norm)
         count = 0
         n_list = 0
         c = cell_of[i]
@@ -89,15 +93,19 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
                     laplacian += (fi - rho_diffused[j]) * f
                 wx = f * dx
                 wy = f * dy
-                if concentration:
+                if shifting:
                     cx += wx
                     cy += wy
-                    spread -= f * r2
+                    rx += (rho[j] - rhoi) * wx
+                    ry += (rho[j] - rhoi) * wy
                 gxx += dvx * wx
                 gxy += dvy * wx
                 gyx += dvx * wy
                 gyy += dvy * wy
-                w = kernel_w(r, h, norm) * m[j] / (0.5 * (rhoi + rho[j]))
+                wk = kernel_w(r, h, norm)
+                if shifting:
+                    filled += wk * m[j] / rho[j]
+                w = wk * m[j] / (0.5 * (rhoi + rho[j]))
                 sx += w * dvx
                 sy += w * dvy
         div = gxx + gyy
@@ -107,10 +115,11 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
         sxy[i] = gxy + gyx
         xsph_x[i] = sx
         xsph_y[i] = sy
-        if concentration:
+        if shifting:
             grad_c_x[i] = cx
             grad_c_y[i] = cy
-            div_r[i] = spread
+            concentration[i] = filled
+            density_along_shift[i] = -(cx * rx + cy * ry)
         n_neigh[i] = count
         n_listed[i] = n_list
 

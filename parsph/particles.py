@@ -15,8 +15,8 @@ FIELDS = {
     "ax": np.float64, "ay": np.float64, "drho": np.float64,
     "xsph_x": np.float64, "xsph_y": np.float64,
     "sxx": np.float64, "sxy": np.float64, "syy": np.float64,
-    # pass 1's gradient of the particle concentration and divergence of position, which the shifting reads
-    "grad_c_x": np.float64, "grad_c_y": np.float64, "div_r": np.float64,
+    # pass 1's particle concentration, its gradient and the density's rate of change along -grad C: the shifting's
+    "grad_c_x": np.float64, "grad_c_y": np.float64, "concentration": np.float64, "density_along_shift": np.float64,
     "n_neigh": np.int32,
 }
 

@@ -161,9 +161,9 @@ class Simulation:
             kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
             drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, 0.0 if smoothing else eps, dt)
             if s.shifting == "fickian":
-                shift(n, P.kind, P.x, P.y, P.grad_c_x, P.grad_c_y, P.div_r,
+                shift(n, P.kind, P.x, P.y, rho_half, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift,
                       s.shifting_coefficient * self.h * self.case.sound_speed * dt, SHIFT_LIMIT * s.spacing,
-                      s.shifting_surface)
+                      s.shifting_concentration)
             kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
         self.counters.time += dt
         self.walls.move_to(self.time)

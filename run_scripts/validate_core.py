@@ -138,12 +138,17 @@ def main():
         validate_martin_moyce(args, out)
 
 
-def validate_buchner(args, out):
+def buchner_reference():
+    """Buchner's digitised wall pressure as (T, p / (rho g H)), sorted by T."""
     lines = (VALIDATION / "buchner2002_dam_break_wall_pressure.csv").read_text().splitlines()
     rows = [line for line in lines if line and not line.startswith("#")][1:]  # comments, then the header
     ref = np.array([[float(v) for v in row.split(",")] for row in rows])
     ref = ref[np.argsort(ref[:, 0])]
-    t_ref, p_ref = ref[:, 0], ref[:, 1]
+    return ref[:, 0], ref[:, 1]
+
+
+def validate_buchner(args, out):
+    t_ref, p_ref = buchner_reference()
     # the digitised curve is already smooth: its measures are read without a running mean
     impact_ref, peak_ref, plateau_ref, _ = pressure_measures(t_ref, p_ref, p_ref)
     window = 0.0025 * math.sqrt(G / 0.3)  # 2.5 ms in T

@@ -117,10 +117,12 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None):
     n = len(x)
     grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h)
     grid.build(x, y, n)
-    out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y", "div_r")}
+    out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
+                                    "concentration", "density_along_shift")}
     listed, n_listed, n_neigh = np.zeros((n, 64), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32)
     pass_one(np.arange(n), x, y, vx, vy, rho, m, np.full(n, FLUID, np.int8), h, h, grid.cell_of, grid.cell_start,
              grid.order, grid.ncx, grid.ncy, grid.span, out["drho"], out["sxx"], out["sxy"], out["syy"],
-             out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["div_r"], n_neigh, listed, n_listed,
-             diffusion, rho if rho_diffused is None else rho_diffused, True)
+             out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
+             out["density_along_shift"], n_neigh, listed,
+             n_listed, diffusion, rho if rho_diffused is None else rho_diffused, True)
     return out

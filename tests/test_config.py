@@ -203,8 +203,16 @@ def test_the_modern_scheme_sets_density_diffusion_and_the_surface_fitted_wall_un
     paper = tank_case()
     assert (paper.sph.scheme, paper.sph.density_diffusion, paper.sph.wall_layout) == ("paper", "none", "paper")
     modern = tank_case(sph={"spacing": 0.005, "scheme": "modern"})
-    assert (modern.sph.density_diffusion, modern.sph.wall_layout) == ("fourtakas", "surface_fitted")
+    assert (modern.sph.density_diffusion, modern.sph.wall_layout, modern.sph.shifting) == (
+        "fourtakas", "surface_fitted", "fickian")
     mixed = tank_case(sph={"spacing": 0.005, "scheme": "modern", "density_diffusion": "molteni"})
     assert (mixed.sph.density_diffusion, mixed.sph.wall_layout) == ("molteni", "surface_fitted")
     with pytest.raises(CaseError, match="scheme = 'newest'"):
         tank_case(sph={"spacing": 0.005, "scheme": "newest"})
+
+
+def test_the_retired_shifting_surface_is_dropped_without_shifting_and_refused_with_it():
+    from helpers import tank_case
+    assert tank_case(sph={"spacing": 0.005, "shifting_surface": 1.5}).sph.shifting_concentration == 0.98
+    with pytest.raises(CaseError, match="shifting_surface was replaced by shifting_concentration"):
+        tank_case(sph={"spacing": 0.005, "shifting": "fickian", "shifting_surface": 1.5})

@@ -1,4 +1,4 @@
-"""Particle shifting: the concentration gradient and divergence of position of pass 1, and the shift they give."""
+"""Particle shifting: the particle concentration and its gradient from pass 1, and the shift they give."""
 import numpy as np
 import pytest
 from helpers import pass_one_sums
@@ -7,7 +7,7 @@ from parsph.integrator import shift
 from parsph.particles import FLUID
 
 DX = 0.01
-SURFACE = 1.5  # the default [sph] shifting_surface
+LEAST = 0.98  # the default [sph] shifting_concentration
 
 
 def lattice(side=20):
@@ -15,33 +15,49 @@ def lattice(side=20):
     return ix.ravel() * DX, iy.ravel() * DX
 
 
-def sums(x, y, h_over_dx=1.0):
+def sums(x, y, h_over_dx=1.0, rho=None):
     n = len(x)
-    return pass_one_sums(x, y, np.zeros(n), np.zeros(n), np.full(n, 1000.0), np.full(n, 1000.0 * DX * DX),
-                         h_over_dx * DX)
+    rho = np.full(n, 1000.0) if rho is None else rho
+    return pass_one_sums(x, y, np.zeros(n), np.zeros(n), rho, np.full(n, 1000.0 * DX * DX), h_over_dx * DX)
 
 
-def shifted(x, y, out, length, limit=0.1 * DX):
+def shifted(x, y, out, length, limit=0.1 * DX, rho=None):
+    """Positions, and densities, after one shift."""
     x, y = x.copy(), y.copy()
-    shift(len(x), np.full(len(x), FLUID, np.int8), x, y, out["grad_c_x"], out["grad_c_y"], out["div_r"], length,
-          limit, SURFACE)
-    return x, y
+    rho = np.full(len(x), 1000.0) if rho is None else rho.copy()
+    shift(len(x), np.full(len(x), FLUID, np.int8), x, y, rho, out["grad_c_x"], out["grad_c_y"], out["concentration"],
+          out["density_along_shift"], length, limit, LEAST)
+    return x, y, rho
 
 
-def test_a_lattice_has_no_concentration_gradient_inside_and_its_free_surface_is_recognised():
-    # at h = dx (the paper's) only the outermost row lacks neighbours; at h = 1.3 dx the second row has a gradient
-    # too and is shifted outward (a limit stated with the [sph] shifting key)
+def test_a_lattice_has_no_concentration_gradient_inside_and_its_free_surface_is_left_alone():
+    # at h = dx (the paper's) only the outermost row lacks neighbours: its kernel is cut off by the air
     x, y = lattice()
     out = sums(x, y)
-    div_r = out["div_r"].reshape(20, 20)
-    # the divergence of position of a 2-D lattice is the dimension, 2, to the kernel's discretisation error
-    assert div_r[10, 10] == pytest.approx(2.0, abs=0.03)
-    assert div_r[19, 10] < SURFACE < div_r[17, 10] and div_r[19, 19] < SURFACE
-    interior = (div_r >= SURFACE).ravel()
+    c = out["concentration"].reshape(20, 20)
+    # the kernel's integral, to its discretisation error on a lattice
+    assert c[10, 10] == pytest.approx(1.0, abs=0.005) and c[18, 10] == pytest.approx(1.0, abs=0.005)
+    assert c[19, 10] < LEAST and c[19, 19] < LEAST
+    assert out["grad_c_y"].reshape(20, 20)[19, 10] * DX < -0.1  # pointing into the water
+    interior = (c >= LEAST).ravel()
     assert np.abs(out["grad_c_x"][interior]).max() * DX < 1e-12 and np.abs(out["grad_c_y"][interior]).max() * DX < 1e-12
-    moved_x, moved_y = shifted(x, y, out, length=1e-3 * DX * DX)
-    assert np.array_equal(moved_x, x) or np.abs(moved_x - x).max() < 1e-15
-    assert np.abs(moved_y - y).max() < 1e-15  # the surface row, pulled inward by its gradient, stays put
+    moved_x, moved_y, _ = shifted(x, y, out, length=1e-3 * DX * DX)
+    assert np.abs(moved_x - x).max() < 1e-15
+    assert np.abs(moved_y - y).max() < 1e-15  # the surface row, pulled outward by a shift down its gradient, stays
+
+
+def test_water_standing_sparser_than_its_particles_volumes_is_not_shifted():
+    # a lattice 8 % wider than the particles' volumes (V = dx^2): C about 1 / 1.08^2, below the threshold, so
+    # even a crowded particle stays; shifting there would swell the water further
+    x, y = lattice()
+    x, y = 1.08 * x, 1.08 * y
+    i = 10 * 20 + 10
+    x[i] += 0.3 * DX
+    out = sums(x, y)
+    assert out["concentration"].reshape(20, 20)[10, 5] == pytest.approx(1.0 / 1.08 ** 2, abs=0.005)
+    assert abs(out["grad_c_x"][i]) * DX > 0.01
+    moved_x, moved_y, _ = shifted(x, y, out, length=0.01 * DX * DX)
+    assert moved_x[i] == x[i] and moved_y[i] == y[i]
 
 
 def test_a_particle_pushed_towards_its_neighbour_is_shifted_back_and_no_further_than_the_limit():
@@ -49,8 +65,22 @@ def test_a_particle_pushed_towards_its_neighbour_is_shifted_back_and_no_further_
     i = 10 * 20 + 10
     x[i] += 0.3 * DX  # towards its right-hand neighbour, into the clump that pairing would make
     out = sums(x, y)
-    moved_x, moved_y = shifted(x, y, out, length=0.01 * DX * DX)
+    moved_x, moved_y, _ = shifted(x, y, out, length=0.01 * DX * DX)
     assert moved_x[i] < x[i] and moved_x[i] > x[i] - 0.3 * DX and abs(moved_y[i] - y[i]) < 1e-15
     assert moved_x[i + 1] > x[i + 1]  # the neighbour it crowded moves away too
-    capped_x, _ = shifted(x, y, out, length=10.0 * DX * DX, limit=0.05 * DX)
+    capped_x, _, _ = shifted(x, y, out, length=10.0 * DX * DX, limit=0.05 * DX)
     assert x[i] - capped_x[i] == pytest.approx(0.05 * DX, rel=1e-12)
+
+
+def test_a_particle_shifted_down_a_density_gradient_takes_the_density_of_where_it_lands():
+    # still water's density grows with depth on a lattice of even spacing: the volumes shrink downward, grad C points
+    # up and the shift moves the water down; each particle must then carry the deeper density, to first order
+    x, y = lattice()
+    slope = -2.0  # kg/m^3 per m: denser downward, as in still water
+    rho = 1000.0 + slope * y
+    out = sums(x, y, rho=rho)
+    moved_x, moved_y, moved_rho = shifted(x, y, out, length=0.01 * DX * DX, rho=rho)
+    inside = (np.abs(x - 0.095) < 0.04) & (np.abs(y - 0.095) < 0.04)
+    assert np.all(moved_y[inside] < y[inside])
+    # to the kernel gradient's discretisation error on a lattice at h = dx, 1.3 %
+    assert np.allclose((moved_rho - rho)[inside], slope * (moved_y - y)[inside], rtol=0.02, atol=0)

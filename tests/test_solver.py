@@ -22,16 +22,17 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     m = np.full(2, 0.1)
     kind = np.array(kinds, np.int8)
     body = np.zeros(2, np.int16)
-    out = {k: np.zeros(2) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y", "div_r",
-                                    "ax", "ay")}
+    out = {k: np.zeros(2) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
+                                    "concentration", "density_along_shift", "ax", "ay")}
     n_neigh = np.zeros(2, np.int32)
     grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
     grid.build(x, y, 2)
     args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span)
     listed, n_listed = np.zeros((2, 8), np.int32), np.zeros(2, np.int32)
     pass_one(np.arange(2), x, y, vx, vy, rho, m, kind, h, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
-             out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["div_r"], n_neigh, listed, n_listed,
-             0.0, rho, False)
+             out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
+             out["density_along_shift"], n_neigh, listed,
+             n_listed, 0.0, rho, False)
     reaction = np.zeros((2, 1, 3))
     factors = [np.zeros(2) for _ in range(5)]
     particle_factors(2, p, rho, out["sxx"], out["sxy"], out["syy"], 1.0e5, 7.0, 0.0, *factors)
