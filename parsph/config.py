@@ -5,68 +5,15 @@ import re
 import tomllib
 from pathlib import Path
 
-REQUIRED = object()
-
-
-class CaseError(ValueError):
-    """A case file that cannot be run; the message names the file, the key and the value."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Key:
-    name: str
-    kind: type | tuple
-    default: object
-    unit: str
-    doc: str
-    positive: bool = False
-    non_negative: bool = False
-    choices: tuple = ()
-    ascending: bool = False  # a list whose values must not decrease
-    size: int = 0  # a list of exactly this many values (0: any number)
-
-    def check(self, value):
-        """The problem with `value` for this key, or None."""
-        kinds = self.kind if isinstance(self.kind, tuple) else (self.kind,)
-        if isinstance(value, bool) and bool not in kinds:
-            return f"expected {self._kind_name()}, got a boolean"
-        if float in kinds and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if not isinstance(value, kinds):
-            return f"expected {self._kind_name()}, got {type(value).__name__}"
-        if isinstance(value, list):
-            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-                return "expected a list of numbers"
-            if self.size and len(value) != self.size:
-                return f"expected a list of {self.size} numbers"
-            if self.ascending and any(b < a for a, b in zip(value, value[1:])):
-                return "must not decrease (equal values leave a rank an empty slab)"
-        if self.choices and value not in self.choices:
-            return f"must be one of {', '.join(map(repr, self.choices))}"
-        if isinstance(value, float) and not math.isfinite(value):
-            return "must be finite"
-        if self.positive and isinstance(value, (int, float)) and not value > 0:
-            return "must be > 0"
-        if self.non_negative and isinstance(value, (int, float)) and value < 0:
-            return "must be >= 0"
-        return None
-
-    def _kind_name(self):
-        kinds = self.kind if isinstance(self.kind, tuple) else (self.kind,)
-        names = {float: "a number", int: "an integer", str: "a string", bool: "true/false", list: "a list"}
-        return " or ".join(names.get(k, k.__name__) for k in kinds)
-
-
-def _keys(*keys):
-    return {k.name: k for k in keys}
-
+from .geometries import GEOMETRIES, geometry_type
+from .schema import REQUIRED, CaseError, Key, key_table
 
 SCHEMA = {
-    "case": _keys(
+    "case": key_table(
         Key("name", str, REQUIRED, "", "short name of the case, used in output file names"),
         Key("description", str, "", "", "free text kept with the results"),
     ),
-    "fluid": _keys(
+    "fluid": key_table(
         Key("rho0", float, 1000.0, "kg/m^3", "reference density of water", positive=True),
         Key("gamma", float, 7.0, "-", "exponent of the Tait equation of state (9)", positive=True),
         Key("viscosity", float, 1.0e-3, "Pa s", "dynamic viscosity mu in the strain-rate term (11)", non_negative=True),
@@ -74,7 +21,7 @@ SCHEMA = {
         Key("eos_height", float, 0.0, "m", "H in B = 200 rho0 g H / gamma; 0 means the initial water depth",
             non_negative=True),
     ),
-    "sph": _keys(
+    "sph": key_table(
         Key("spacing", float, REQUIRED, "m", "initial particle spacing dx (= r0 of the wall force)", positive=True),
         Key("h_over_dx", float, 1.0, "-", "smoothing length over spacing; the paper's reading is 1.0", positive=True),
         Key("alpha", float, 0.01, "-", "artificial viscosity alpha of (12)", non_negative=True),
@@ -131,13 +78,13 @@ SCHEMA = {
         Key("initial_pressure", str, "hydrostatic", "", "initial water state: 'hydrostatic' density or 'uniform' rho0",
             choices=("hydrostatic", "uniform")),
     ),
-    "time": _keys(
+    "time": key_table(
         Key("end_time", float, REQUIRED, "s", "simulated time to reach", positive=True),
         Key("dt", (float, str), "adaptive", "s", "fixed time step, or 'adaptive' from the CFL and force bounds"),
         Key("courant", float, 0.2, "-", "C_cour of the CFL bound (17), dt <= C h / c", positive=True),
         Key("force_factor", float, 0.25, "-", "adaptive dt also keeps dt <= factor sqrt(h / |a|max)", positive=True),
     ),
-    "parallel": _keys(
+    "parallel": key_table(
         Key("rebalance_interval", int, 100, "steps", "re-cut the slabs for equal work every this many steps; 0: never",
             non_negative=True),
         Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 values, none below the one before; two equal "
@@ -148,7 +95,7 @@ SCHEMA = {
         Key("check_interval", int, 0, "steps", "debug: check the global particle count and id checksum every "
             "this many steps; 0: never", non_negative=True),
     ),
-    "output": _keys(
+    "output": key_table(
         Key("diagnostics_interval", float, 0.001, "s", "simulated time between rows of diagnostics.csv", positive=True),
         Key("forces_interval", float, 0.001, "s", "simulated time between rows of forces.csv (the load cell's rate)",
             positive=True),
@@ -175,37 +122,11 @@ SCHEMA = {
 }
 
 
-_GIRDER = (
-    Key("girder", bool, False, "", "a fixed box girder in the water's way"),
-    Key("girder_x", float, 1.5, "m", "x of the girder's upstream face", non_negative=False),
-    Key("girder_width", float, 0.10, "m", "girder width along the flow", positive=True),
-    Key("girder_depth", float, 0.03, "m", "girder depth (vertical)", positive=True),
-    Key("girder_bottom", float, 0.05, "m", "height of the girder's underside above the bed", non_negative=True),
-    Key("span", float, 0.10, "m", "model span across the flume, to turn N/m of the 2-D model into N", positive=True),
-)
-
+# the [geometry] table of each type: its `type`, then the keys its declaration in parsph.geometries lists
 GEOMETRY = {
-    "tank": _keys(
-        Key("type", str, REQUIRED, "", "geometry builder: 'tank' or 'flume'", choices=("tank", "flume")),
-        Key("length", float, REQUIRED, "m", "inner length of the tank (x)", positive=True),
-        Key("wall_height", float, REQUIRED, "m", "height of the side walls (y)", positive=True),
-        Key("water_length", float, REQUIRED, "m", "length of the water block against the left wall", positive=True),
-        Key("water_height", float, REQUIRED, "m", "initial depth of still water H", positive=True),
-        *_GIRDER,
-    ),
-    "flume": _keys(
-        Key("type", str, REQUIRED, "", "geometry builder: 'tank' or 'flume'", choices=("tank", "flume")),
-        Key("tank_length", float, 2.0, "m", "reservoir length upstream of the gate (assumption: not in the paper)",
-            positive=True),
-        Key("tank_wall_height", float, 0.5, "m", "height of the reservoir's back wall", positive=True),
-        Key("water_height", float, 0.30, "m", "still-water depth H in the reservoir", positive=True),
-        Key("flume_length", float, 4.0, "m", "dry flume bed past the gate to its open end (assumption)", positive=True),
-        Key("gate_speed", float, 1.0, "m/s", "upward speed of the gate from t = 0", non_negative=True),
-        Key("gate_height", float, 0.5, "m", "height of the gate's top at t = 0", positive=True),
-        Key("gate_removal_height", float, 0.6, "m", "gate particles above this height leave the computation",
-            positive=True),
-        *(_k if _k.name != "girder" else dataclasses.replace(_k, default=True) for _k in _GIRDER),
-    ),
+    name: key_table(Key("type", str, REQUIRED, "", f"geometry builder: {' or '.join(map(repr, GEOMETRIES))}",
+                        choices=tuple(GEOMETRIES)), *kind.keys)
+    for name, kind in GEOMETRIES.items()
 }
 
 
@@ -214,16 +135,16 @@ _GAUGE_INTERVAL = Key("interval", float, 0.001, "s", "simulated time between rea
 _WALL_RULE = "a point within a quarter spacing of a wall samples half a spacing off it, on the water side"
 
 GAUGES = {
-    "pressure": _keys(
+    "pressure": key_table(
         _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'pressure': SPH-interpolated p at a point"),
         Key("position", list, REQUIRED, "m", f"(x, y) of the probe; {_WALL_RULE}", size=2), _GAUGE_INTERVAL),
-    "velocity": _keys(
+    "velocity": key_table(
         _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'velocity': SPH-interpolated (vx, vy) at a point"),
         Key("position", list, REQUIRED, "m", f"(x, y) of the meter; {_WALL_RULE}", size=2), _GAUGE_INTERVAL),
-    "level": _keys(
+    "level": key_table(
         _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'level': free-surface elevation on a vertical line"),
         Key("position", float, REQUIRED, "m", "x of the gauge's vertical line"), _GAUGE_INTERVAL),
-    "pressure_array": _keys(
+    "pressure_array": key_table(
         _GAUGE_NAME, Key("kind", str, REQUIRED, "", "'pressure_array': pressure probes evenly spaced on a line"),
         Key("start", list, REQUIRED, "m", f"(x, y) of the first probe; {_WALL_RULE}", size=2),
         Key("end", list, REQUIRED, "m", "(x, y) of the last probe", size=2),
@@ -418,39 +339,7 @@ def validate(raw, source="<case>"):
 
 
 def _check_consistency(case, source):
-    g = case.geometry
-    dx = case.sph.spacing
-    if g.type == "tank":
-        if g.water_length > g.length + 1e-12:
-            raise CaseError(f"{source}: [geometry] water_length = {g.water_length} puts water outside the tank "
-                            f"(length = {g.length})")
-        if g.water_height > g.wall_height + 1e-12:
-            raise CaseError(f"{source}: [geometry] water_height = {g.water_height} puts water above the walls "
-                            f"(wall_height = {g.wall_height})")
-        if min(g.water_length, g.water_height) < 2 * dx:
-            raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the water block "
-                            f"({g.water_length} x {g.water_height} m needs at least two particles across)")
-        x_range, top = (0.0, g.length), g.wall_height
-    else:
-        if g.water_height > g.tank_wall_height + 1e-12:
-            raise CaseError(f"{source}: [geometry] water_height = {g.water_height} puts water above the tank wall "
-                            f"(tank_wall_height = {g.tank_wall_height})")
-        if g.gate_height < g.water_height:
-            raise CaseError(f"{source}: [geometry] gate_height = {g.gate_height} is below the water "
-                            f"(water_height = {g.water_height})")
-        if min(g.tank_length, g.water_height) < 2 * dx:
-            raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the reservoir")
-        x_range, top = (0.0, g.flume_length), g.tank_wall_height
-    if g.girder:
-        if g.girder_x < x_range[0] or g.girder_x + g.girder_width > x_range[1]:
-            raise CaseError(f"{source}: [geometry] girder_x = {g.girder_x}: the girder "
-                            f"[{g.girder_x}, {g.girder_x + g.girder_width}] m lies outside the bed {list(x_range)}")
-        if g.girder_bottom + g.girder_depth > top:
-            raise CaseError(f"{source}: [geometry] girder_bottom = {g.girder_bottom}: the girder's top is above "
-                            f"the walls ({top} m)")
-        if min(g.girder_width, g.girder_depth) < 2 * dx:
-            raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the girder "
-                            f"({g.girder_width} x {g.girder_depth} m)")
+    geometry_type(case).check(case, source)
     _check_gauges_inside(case, source)
     _check_particle_count(case, source)
     dt = case.time.dt
@@ -495,16 +384,8 @@ BYTES_PER_PARTICLE = 1024
 
 def estimated_particles(case):
     """Water and wall particles the case's geometry and spacing would create (walls from their outline)."""
-    g = case.geometry
+    water, walls = geometry_type(case).estimate(case.geometry)
     dx = case.sph.spacing
-    if g.type == "tank":
-        water = g.water_length * g.water_height
-        walls = g.length + 2 * g.wall_height
-    else:
-        water = g.tank_length * g.water_height
-        walls = g.tank_length + g.flume_length + g.tank_wall_height + g.gate_height
-    if g.girder:
-        walls += 2 * (g.girder_width + g.girder_depth)
     return water / dx ** 2 + walls / dx
 
 
@@ -526,8 +407,7 @@ def _check_gauges_inside(case, source):
     """Every gauge's points (a level gauge's x) inside the domain box, where water can be."""
     if not case.gauges:
         return
-    from .geometry import domain_box
-    x_min, x_max, y_min, y_max = domain_box(case)
+    x_min, x_max, y_min, y_max = geometry_type(case).domain_box(case)
     for index, gauge in enumerate(case.gauges, 1):
         for key in ("position", "start", "end"):
             point = getattr(gauge, key, None)

@@ -171,11 +171,14 @@ class Gauges(CSVSeries):
         gauge's depth and velocity meter's u averaged over one averaging window from the bore's arrival
         at the wave gauge (its first reading of at least ARRIVAL_DEPTH spacings), dry readings left out.
         The upstream instruments are the level gauge and the velocity meter nearest upstream of the
-        girder's face (largest x below girder_x). Also recorded: h and u over the window of the peak,
-        and the raw drag peak. None without forces, those instruments, or a bore reaching the gauge.
+        girder's upstream face (largest x below it). Also recorded: h and u over the window of the peak,
+        and the raw drag peak. None without a girder, forces, those instruments, or a bore reaching the
+        gauge.
         """
-        g = sim.case.geometry
-        upstream = {kind: max((i for i in self.instruments if i.kind == kind and i.x < g.girder_x),
+        girder = sim.geometry_description["girder_box"]
+        if girder is None:
+            return None
+        upstream = {kind: max((i for i in self.instruments if i.kind == kind and i.x < girder[0]),
                               key=lambda i: i.x, default=None) for kind in ("level", "velocity")}
         if self.forces is None or not self.forces.rows or None in upstream.values() or not self.rows:
             return None

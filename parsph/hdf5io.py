@@ -1,8 +1,8 @@
 """Particle files in HDF5: every rank's rows written collectively (mpio driver) or gathered to rank 0; read back.
 
 A file holds one dataset per particle field, rank r's rows at [sum of the counts of ranks < r, + its count),
-and attributes (case, version, ranks, step, time). It is written under NAME.tmp and renamed when complete,
-so a job killed mid-write leaves no half-written file under the final name.
+and attributes (case, geometry_description, version, ranks, step, time). It is written under NAME.tmp and
+renamed when complete, so a job killed mid-write leaves no half-written file under the final name.
 """
 import json
 import os
@@ -27,8 +27,10 @@ def choose_mode(requested="auto"):
 
 
 def file_attributes(sim, **extra):
-    """What every HDF5 file of a run carries: the resolved case, code version, rank count, step and time."""
+    """What every HDF5 file of a run carries: the resolved case, the geometry's description for postprocessing
+    (parsph.geometry.describe), code version, rank count, step and time."""
     return {"parsph_version": __version__, "case": json.dumps(sim.case.as_dict()), "case_file": sim.case.source,
+            "geometry_description": json.dumps(sim.geometry_description),
             "ranks": sim.domain.size, "step": sim.step_count, "time": sim.time, **extra}
 
 

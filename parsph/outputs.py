@@ -423,7 +423,7 @@ class RunRecord(Plugin):
         record = {
             "parsph_version": __version__, "python": platform.python_version(), "numba": numba.__version__,
             "numba_threads": numba.get_num_threads(), "ranks": sim.domain.size, "status": status,
-            "case_file": sim.case.source, "case": sim.case.as_dict(),
+            "case_file": sim.case.source, "case": sim.case.as_dict(), "geometry_description": sim.geometry_description,
             "derived": {"smoothing_length": sim.h, "sound_speed_c0": sim.case.sound_speed,
                         "tait_B": sim.b_eos, "repulsion_strength_D": sim.case.repulsion_strength,
                         "max_speed_bound": sim.case.max_speed},

@@ -6,6 +6,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from .gauges import Gauges
+from .geometries import geometry_type
 from .outputs import (BodyForces, Checkpoint, CSVSeries, DiagnosticsCSV, ParticleOutput, Plugin, Progress, RunRecord,
                       SeriesHDF5)
 
@@ -63,10 +64,11 @@ def _diagnostics(case, out_dir, options, needs):
 
 
 @output("forces")
-def _girder_forces(case, out_dir, options, needs):
+def _forces(case, out_dir, options, needs):
+    # the geometry's default load output: the forces on its girder, when it has one
+    body = geometry_type(case).loaded_body(case.geometry)
     o = case.output
-    return BodyForces(out_dir, "girder", o.forces_interval, o.average_window, case.geometry.span) \
-        if case.geometry.girder else None
+    return BodyForces(out_dir, body, o.forces_interval, o.average_window, case.geometry.span) if body else None
 
 
 @output("gauges", after=("forces",))

@@ -22,9 +22,8 @@ class Probes:
         vx, vy, y = P.owned("vx")[water], P.owned("vy")[water], P.owned("y")[water]
         v2 = vx * vx + vy * vy
         x = P.owned("x")[water]
-        g = sim.case.geometry
-        over = ((x >= g.girder_x) & (x <= g.girder_x + g.girder_width) & (y > g.girder_bottom + g.girder_depth)
-                if g.girder else np.zeros(0, bool))
+        girder = sim.geometry_description["girder_box"]
+        over = ((x >= girder[0]) & (x <= girder[1]) & (y > girder[3]) if girder else np.zeros(0, bool))
         sums = domain.sum([m.sum(), 0.5 * np.sum(m * v2), np.sum(m * sim.case.fluid.gravity * y),
                            np.count_nonzero(water), sim.ledger.n_lost, np.count_nonzero(over)])
         wetted = P.owned("n_neigh")[water] >= sim.case.output.front_min_neighbours

@@ -70,12 +70,13 @@ class Simulation:
         self.case = case
         self.plugins = list(plugins)
         geo = geometry.build(case)
-        self.box = geo.box
+        self.box = geometry.domain_box(case)
         self.h = case.smoothing_length
         self.rho0 = case.fluid.rho0
         self.gamma = case.fluid.gamma
         self.b_eos = tait_coefficient(self.rho0, case.fluid.gravity, case.eos_height, self.gamma)
         self.walls = Walls(geo.segments, case.sph.spacing)
+        self.geometry_description = geometry.describe(case, self.walls.bodies)
         self.virtual_limits = self.walls.virtual_particle_limits()
         self.timers = PhaseTimers()
         self.scratch = Scratch()

@@ -121,9 +121,9 @@ def test_drag_coefficient_rule_on_known_series():
     gauges.columns = ("t", "eta_wg", "eta_far", "u_vm", "v_vm")
     gauges.units = ("s", "m", "m", "m/s", "m/s")
     gauges.rows = np.column_stack([t, eta, np.zeros_like(t), u, np.zeros_like(t)]).tolist()
-    sim = SimpleNamespace(case=SimpleNamespace(geometry=SimpleNamespace(girder_x=1.5),
-                                               sph=SimpleNamespace(spacing=0.01),
-                                               output=SimpleNamespace(average_window=0.1)), rho0=1000.0)
+    sim = SimpleNamespace(case=SimpleNamespace(sph=SimpleNamespace(spacing=0.01),
+                                               output=SimpleNamespace(average_window=0.1)), rho0=1000.0,
+                          geometry_description={"girder_box": [1.5, 1.6, 0.05, 0.08]})
     drag = gauges.drag_coefficient(sim)
     assert drag["wave_gauge"] == "wg" and drag["bore_arrival_time"] == pytest.approx(0.1)
     assert drag["h_bore"] == pytest.approx(0.05) and drag["u_bore"] == pytest.approx(2.0)

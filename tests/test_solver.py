@@ -1,10 +1,13 @@
 """The force passes on tiny particle sets, and the run's guards: blow-up stop, kept outputs, conservation."""
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 from helpers import tank_case
 
+from parsph.geometries import GEOMETRIES
+from parsph.geometries.tank import TANK
 from parsph.interactions import particle_factors, pass_one, pass_two
 from parsph.neighbours import CellGrid
 from parsph.outputs import DiagnosticsCSV, RunRecord
@@ -74,15 +77,14 @@ def test_blow_up_stops_the_run_with_a_message_and_keeps_the_outputs(tmp_path, co
 
 
 def test_a_water_particle_outside_the_domain_is_refused(comm, monkeypatch):
-    from parsph import geometry
-    original = geometry.tank
+    original = TANK.build
 
     def leaky(case):
         geo = original(case)
         geo.water_x[0] = 10.0
         return geo
 
-    monkeypatch.setitem(geometry.BUILDERS, "tank", leaky)
+    monkeypatch.setitem(GEOMETRIES, "tank", dataclasses.replace(TANK, build=leaky))
     with pytest.raises(ValueError, match="1 water particles start outside the domain box"):
         Simulation(tank_case(), comm)
 
