@@ -50,7 +50,8 @@ def animate(run_dir, out=None, view="girder", fps=10, tmin=None, tmax=None, ever
         raise ValueError(f"{run_dir}: no particle output between {tmin} and {tmax} s")
     first = read_snapshot(files[0][1])
     case = first["case"]
-    views = views_for(case, [view], zoom_margin) or views_for(case, ["flume"])
+    description = first["description"]
+    views = views_for(description, [view], zoom_margin) or views_for(description, ["flume"])
     view, bounds = next(iter(views.items()))
     out = Path(out) if out else run_dir / f"animation_{view}.gif"
     vmax = vmax or max(0.5, math.ceil(max_water_speed([p for _, p in files]) / 0.5) * 0.5)

@@ -28,7 +28,8 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 from plot_forces import centred_average, summarise_forces
-from snapshots import girder_box, output_files, read_snapshot, zoom_bounds
+from run_geometry import from_record, girder_box, zoom_bounds
+from snapshots import output_files, read_snapshot
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -68,15 +69,15 @@ def nearest_neighbour_distances(x, y):
     return nearest
 
 
-def disorder(run_dir, case, time=DISORDER_TIME):
+def disorder(run_dir, description, time=DISORDER_TIME):
     """(time of the file, coefficient of variation of nearest-neighbour distances near the girder, count)."""
     import h5py
     found = nearest_particle_file(run_dir, time)
     if found is None:
         return float("nan"), float("nan"), 0
-    x0, x1, _, top = girder_box(case)
+    x0, x1, _, top = girder_box(description)
     with h5py.File(found[1], "r") as f:
-        water = f["kind"][...] == 0
+        water = f["kind"][...] == description["kinds"]["water"]
         x, y = f["x"][...][water], f["y"][...][water]
     near = (x > x0 - DISORDER_REACH) & (x < x1 + DISORDER_REACH) & (y < top + DISORDER_REACH)
     if np.count_nonzero(near) < 10:
@@ -100,7 +101,7 @@ def summarise(run_dir, disorder_time=DISORDER_TIME, recorded=None):
     particle_mass = case["fluid"]["rho0"] * case["sph"]["spacing"] ** 2
     xsph = record.get("xsph", {})
     applied = xsph.get("eps_applied_per_step")
-    disorder_at, disorder_cv, disorder_n = disorder(run_dir, case, disorder_time)
+    disorder_at, disorder_cv, disorder_n = disorder(run_dir, from_record(record), disorder_time)
     earlier = (recorded or {}).get(Path(run_dir).name)
     if disorder_n == 0 and earlier is not None and abs(earlier["disorder_t"] - disorder_time) < 0.01:
         disorder_at, disorder_cv, disorder_n = earlier["disorder_t"], earlier["disorder_cv"], earlier["disorder_n"]
@@ -189,11 +190,11 @@ def plot_snapshots(run_dirs, out, time=DISORDER_TIME, vmax=None):
             raise FileNotFoundError(f"{run_dir}: no particle files")
         snaps.append((run_dir, read_snapshot(found[1])))
     top = vmax or max(float(s["speed"].max()) for _, s in snaps)
-    x0, x1, y0, y1 = zoom_bounds(snaps[0][1]["case"])
+    x0, x1, y0, y1 = zoom_bounds(snaps[0][1]["description"])
     fig, axes = plt.subplots(len(snaps), 1, figsize=(10, len(snaps) * (8.5 * (y1 - y0) / (x1 - x0) + 0.8)),
                              squeeze=False)
     for ax, (run_dir, snap) in zip(axes[:, 0], snaps):
-        x0, x1, y0, y1 = zoom_bounds(snap["case"])
+        x0, x1, y0, y1 = zoom_bounds(snap["description"])
         inside = (snap["x"] > x0) & (snap["x"] < x1) & (snap["y"] < y1)
         size = (72.0 * 8.5 / (x1 - x0) * snap["case"]["sph"]["spacing"]) ** 2 * 0.8
         image = ax.scatter(snap["x"][inside], snap["y"][inside], c=snap["speed"][inside], s=size, cmap="jet",

@@ -7,10 +7,10 @@ For ParaView's own Python (paraview.simple), not the venv:
     PATH=/usr/bin:/bin pvbatch  postprocessing/paraview_open.py RUN_DIR --count    # water per output, no view
     PATH=/usr/bin:/bin pvpython postprocessing/paraview_open.py RUN_DIR      # interactive window
     paraview --state=run.pvsm                                               # the GUI, after --state
-The water is the particles with kind == 0 (a Threshold on the point array `kind`), drawn as points
+The water is the particles of the water kind (a Threshold on the point array `kind`), drawn as points
 coloured by the point array `speed` (Jet, 0 to --vmax or the data's range, colour bar "speed [m/s]");
 the walls are the line cells of walls.pvd in black. --time picks the output nearest that time (default:
-the first). --view girder centres a 2-D view on the girder (from run.json's geometry) instead of the
+the first). --view girder centres a 2-D view on the girder (from run.json's geometry description) instead of the
 whole flume. --xdmf reads the HDF5 particle files through particles.xdmf and walls.xdmf instead of the VTK
 files (the same arrays); that is also what happens when the run has no particles.pvd ([output] vtk = false).
 Reads only the run's output files.
@@ -19,9 +19,10 @@ Tested with Debian's ParaView 5.11 (pvbatch), which renders through X only: on a
 it under xvfb-run (as the tests do), or use a ParaView built with EGL/OSMesa.
 """
 import argparse
-import json
 import os
 import sys
+
+import run_geometry
 
 try:
     from paraview import simple as pvs
@@ -34,33 +35,24 @@ def nearest(values, t):
     return min(values, key=lambda v: abs(v - t)) if values else None
 
 
-def set_water_threshold(threshold):
-    """kind == 0: ParaView >= 5.10 has Lower/UpperThreshold, older versions ThresholdRange."""
+def set_water_threshold(threshold, water):
+    """kind == water: ParaView >= 5.10 has Lower/UpperThreshold, older versions ThresholdRange."""
     threshold.Scalars = ["POINTS", "kind"]
     try:
-        threshold.LowerThreshold = 0
-        threshold.UpperThreshold = 0
+        threshold.LowerThreshold = water
+        threshold.UpperThreshold = water
         threshold.ThresholdMethod = "Between"
     except AttributeError:
-        threshold.ThresholdRange = [0, 0]
+        threshold.ThresholdRange = [water, water]
 
 
 def girder_window(run_dir, margin=None):
-    """(cx, cy, half_height, width / height) of a window around the girder, from run.json; None without a
-    girder. The window of snapshots.zoom_bounds: `margin` metres around it, or by default 2.5 girder
-    widths either side and twice its top's height (or 1.5 widths) above it."""
-    path = os.path.join(run_dir, "run.json")
-    if not os.path.exists(path):
+    """(cx, cy, half_height, width / height) of a window around the girder, from run.json's geometry
+    description; None without a girder. The window of run_geometry.zoom_bounds."""
+    bounds = run_geometry.zoom_bounds(run_geometry.of_run(run_dir), margin)
+    if bounds is None:
         return None
-    with open(path) as f:
-        g = json.load(f)["case"]["geometry"]
-    if not g.get("girder"):
-        return None
-    width, top = g["girder_width"], g["girder_bottom"] + g["girder_depth"]
-    side = 2.5 * width if margin is None else margin
-    above = max(2 * top, 1.5 * width) if margin is None else margin
-    x0, x1 = g["girder_x"] - side, g["girder_x"] + width + side
-    y0, y1 = -0.02 * (x1 - x0), top + above
+    x0, x1, y0, y1 = bounds
     return 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (y1 - y0), (x1 - x0) / (y1 - y0)
 
 
@@ -83,12 +75,13 @@ def open_readers(run_dir, xdmf=False):
 
 
 def open_sources(run_dir, xdmf=False):
-    """The particle and wall readers (open_readers) and the water (kind == 0) of the particles; their times."""
+    """The particle and wall readers (open_readers) and the water (run_geometry's water kind) of the particles;
+    their times."""
     particles, walls = open_readers(run_dir, xdmf)
     particles.UpdatePipelineInformation()
     times = list(particles.TimestepValues) if particles.TimestepValues else []
     water = pvs.Threshold(registrationName="water", Input=particles)
-    set_water_threshold(water)
+    set_water_threshold(water, run_geometry.of_run(run_dir)["kinds"]["water"])
     return particles, water, walls, times
 
 

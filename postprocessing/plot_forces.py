@@ -9,7 +9,7 @@ Bore arrival: the first time the raw drag magnitude |Fx| exceeds --threshold (de
 0.5 N/m, well above the still-flume noise, about 2 % of the coarse run's surge peak) and the mean of |Fx| over
 the CONTACT_WINDOW (0.1 s) from then on does too: sustained contact, so a lone particle running ahead of the bore
 (a 1 ms spike of 16 N/m averages to 0.16 N/m) is not taken for the bore; if there is no such time, the first
-time diagnostics.csv's surge front front_x reaches the girder's upstream face girder_x. Both
+time diagnostics.csv's surge front front_x reaches the girder's upstream face (run_geometry). Both
 times are in `summarise_forces`. Peaks: the largest drag and the largest and smallest lift of the
 centred moving average over --window seconds (the paper's Figs. 9 and 10 compare 0.1 s averages).
 """
@@ -19,6 +19,7 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
+import run_geometry
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -69,12 +70,12 @@ def impact_time(t, fx, threshold=IMPACT_FORCE, window=CONTACT_WINDOW):
 def front_arrival_time(run_dir):
     """First time diagnostics.csv's front_x reaches the girder's upstream face, or None (no girder, no
     diagnostics, or the front never got there)."""
-    case = read_case(run_dir)
+    girder = run_geometry.girder_box(run_geometry.of_run(run_dir))
     path = Path(run_dir) / "diagnostics.csv"
-    if not case or not case["geometry"].get("girder") or not path.exists():
+    if girder is None or not path.exists():
         return None
     diag = np.genfromtxt(path, delimiter=",", names=True)
-    reached = np.flatnonzero(np.atleast_1d(diag["front_x"]) >= case["geometry"]["girder_x"])
+    reached = np.flatnonzero(np.atleast_1d(diag["front_x"]) >= girder[0])
     return float(np.atleast_1d(diag["t"])[reached[0]]) if len(reached) else None
 
 

@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 
 import plot_forces
+import run_geometry
 import snapshots
 
 PAPER_CAMERA_TIME = 1.6  # s: the paper compares the flow with the camera frame 1.6 s after the gate opens
@@ -62,8 +63,8 @@ def ensure_images(run_dir, times=None, animation=False, regenerate=False, window
         files = snapshots.output_files(run_dir)
         wanted = times or (default_times(summary) if summary else None)
         chosen = snapshots.nearest_outputs(files, wanted) if wanted else snapshots.spread(files, 4)
-        case = snapshots.read_snapshot(chosen[0][1])["case"]
-        views = list(snapshots.views_for(case, ["flume", "girder"]))
+        description = snapshots.read_snapshot(chosen[0][1])["description"]
+        views = list(snapshots.views_for(description, ["flume", "girder"]))
         out_dir = run_dir / "snapshots"
         shots = [(t, {v: out_dir / snapshots.snapshot_name(t, v) for v in views}) for t, _ in chosen]
         if regenerate or not all(p.exists() for _, pngs in shots for p in pngs.values()):
@@ -108,6 +109,8 @@ def blocks_for(run_dir, forces_png, shots, gif, summary, base):
     b.append(("h2", "Forces on the girder"))
     if summary:
         span = case["geometry"].get("span")
+        girder = run_geometry.girder_box(run_geometry.from_record(record))
+        girder_face = girder[0] if girder else float("nan")
         w = summary["window_s"]
 
         def when(t):
@@ -116,7 +119,7 @@ def blocks_for(run_dir, forces_png, shots, gif, summary, base):
         b.append(("p", f"Bore arrival {when(summary['arrival_time_s'])} "
                        f"(first |Fx| > {summary['threshold_Nm']:g} N/m sustained over the next 0.1 s on average: "
                        f"{when(summary['impact_time_s'])}; "
-                       f"surge front at the girder's face x = {case['geometry'].get('girder_x', float('nan')):g} m: "
+                       f"surge front at the girder's face x = {girder_face:g} m: "
                        f"{when(summary['front_arrival_time_s'])})."))
         rows = []
         for key, what in (("drag_avg_max", f"drag Fx, {w:g} s average, max"),

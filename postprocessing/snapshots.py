@@ -8,7 +8,7 @@ girder view is skipped when the case has no girder). The PNGs are named snapshot
 the file's own time. Without --times, six outputs spread evenly over the run are drawn. One colour scale
 (0 to --vmax, default the largest water speed among the drawn files, rounded up to 0.5 m/s) is shared
 by all images so they can be compared.
-Reads only the run's output files (particles/*.h5, run.json).
+Reads only the run's output files (particles/*.h5, run.json); the views' bounds from the geometry's description.
 """
 import argparse
 import json
@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import run_geometry
 
 WALL_COLOURS = {"gate": "dimgray", "girder": "firebrick"}  # every other body: black
 TITLE_PX, AXIS_PX, BAR_PX = 44, 40, 80  # pixel rows: title above the flow; x axis and colour bar below it
@@ -50,73 +51,51 @@ def spread(files, count):
     return [files[int(round(i))] for i in np.linspace(0, len(files) - 1, count)]
 
 
-def read_snapshot(path):
-    """One output file: time, water positions and speed, wall segments with body names, the case."""
+def read_snapshot(path: str | Path) -> dict:
+    """One output file: time, water positions and speed, wall segments with body names, the case and the
+    geometry's description (run_geometry: the file's own, else run.json's, else derived from the case)."""
     import h5py
     with h5py.File(path, "r") as f:
-        water = f["kind"][...] == 0
-        snap = {"path": Path(path), "time": float(f.attrs["time"]), "step": int(f.attrs.get("step", -1)),
-                "case": json.loads(f.attrs["case"]) if "case" in f.attrs else None,
-                "x": f["x"][...][water], "y": f["y"][...][water]}
-        snap["speed"] = np.hypot(f["vx"][...][water], f["vy"][...][water])
+        stored = {name: f.attrs[name] for name in ("case", run_geometry.KEY) if name in f.attrs}
         walls = f.get("walls")
+        names = json.loads(walls.attrs["body_names"]) if walls is not None else []
+        if "case" not in stored:
+            record = Path(path).parent.parent / "run.json"
+            stored = json.loads(record.read_text()) if record.exists() else {}
+        description = run_geometry.from_record(stored, names)
+        water = f["kind"][...] == description["kinds"]["water"]
+        case = stored.get("case") or {}
+        snap = {"path": Path(path), "time": float(f.attrs["time"]), "step": int(f.attrs.get("step", -1)),
+                "case": json.loads(case) if isinstance(case, str) else case, "description": description,
+                "body_names": description["bodies"], "x": f["x"][...][water], "y": f["y"][...][water]}
+        snap["speed"] = np.hypot(f["vx"][...][water], f["vy"][...][water])
         if walls is not None:
             snap["start"], snap["end"] = walls["start"][...], walls["end"][...]
             snap["body"] = walls["body"][...]
-            snap["body_names"] = json.loads(walls.attrs["body_names"])
         else:
             snap["start"] = snap["end"] = np.zeros((0, 2))
-            snap["body"], snap["body_names"] = np.zeros(0, int), []
-    if snap["case"] is None:
-        record = Path(path).parent.parent / "run.json"
-        snap["case"] = json.loads(record.read_text())["case"] if record.exists() else {}
+            snap["body"] = np.zeros(0, int)
     return snap
 
 
-def girder_box(case):
-    """(x0, x1, y0, y1) of the girder from the resolved case, or None without a girder."""
-    g = (case or {}).get("geometry", {})
-    if not g.get("girder"):
-        return None
-    x0, y0 = g["girder_x"], g["girder_bottom"]
-    return x0, x0 + g["girder_width"], y0, y0 + g["girder_depth"]
-
-
-def domain_bounds(case, snap=None):
-    """(xmin, xmax, ymin, ymax) of the whole flume (or tank) from the case, else from the wall segments."""
-    g = (case or {}).get("geometry", {})
-    if g.get("type") == "flume":
-        return -g["tank_length"], g["flume_length"], 0.0, max(g["tank_wall_height"], g["gate_removal_height"])
-    if g.get("type") == "tank":
-        return 0.0, g["length"], 0.0, g["wall_height"]
+def domain_bounds(description: dict, snap: dict | None = None) -> tuple[float, float, float, float]:
+    """(xmin, xmax, ymin, ymax) of the whole flume (or tank): the walls' extent, else from the wall segments."""
+    if description.get("extent"):
+        return tuple(description["extent"])
     pts = np.concatenate([snap["start"], snap["end"], np.column_stack([snap["x"], snap["y"]])])
     return pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max()
 
 
-def zoom_bounds(case, margin=None):
-    """A window around the girder, down to the bed: `margin` metres up- and downstream and above its top,
-    or by default 2.5 girder widths either side and up to its top plus twice its top's height (or 1.5
-    widths, if more) above the bed: (x0 - 0.25, x1 + 0.25, ., 0.24) m for the paper's 0.10 m girder."""
-    box = girder_box(case)
-    if box is None:
-        return None
-    x0, x1, _, y1 = box
-    width = x1 - x0
-    side = 2.5 * width if margin is None else margin
-    above = max(2 * y1, 1.5 * width) if margin is None else margin
-    return x0 - side, x1 + side, -0.02 * (width + 2 * side), y1 + above
-
-
-def views_for(case, views, zoom_margin=None):
-    """{view name: bounds} for the requested views that exist for this case."""
+def views_for(description: dict, views, zoom_margin: float | None = None) -> dict:
+    """{view name: bounds} for the requested views that exist for the run its description describes."""
     out = {}
     for view in views:
         if view == "flume":
-            xmin, xmax, ymin, ymax = domain_bounds(case)
+            xmin, xmax, ymin, ymax = domain_bounds(description)
             pad = 0.01 * (xmax - xmin)
             out[view] = (xmin - pad, xmax + pad, ymin - pad, ymax + pad)
         elif view == "girder":
-            bounds = zoom_bounds(case, zoom_margin)
+            bounds = run_geometry.zoom_bounds(description, zoom_margin)
             if bounds is not None:
                 out[view] = bounds
         else:
@@ -250,7 +229,7 @@ def render_snapshots(run_dir, times=None, out_dir=None, views=("flume", "girder"
     spacing = case.get("sph", {}).get("spacing")
     name = case.get("case", {}).get("name", run_dir.name)
     written = []
-    for view, bounds in views_for(case, views, zoom_margin).items():
+    for view, bounds in views_for(snaps[0]["description"], views, zoom_margin).items():
         view_width = width if view == "flume" else int(width * 0.75)
         renderer = Renderer(bounds, view_width, vmax, spacing, cmap, title_prefix=f"{name}, ")
         try:
@@ -270,7 +249,7 @@ def main(argv=None):
     parser.add_argument("--vmax", type=float, help="top of the speed colour scale [m/s]")
     parser.add_argument("--width", type=int, default=1600, help="image width of the flume view [px]")
     parser.add_argument("--zoom-margin", type=float, help="girder view: metres around the girder "
-                        "(default 2.5 girder widths either side, see zoom_bounds)")
+                        "(default 2.5 girder widths either side, see run_geometry.zoom_bounds)")
     parser.add_argument("--cmap", default="jet", help="matplotlib colour map of the speed")
     args = parser.parse_args(argv)
     for path in render_snapshots(args.run, args.times, args.out_dir, args.views, args.vmax, args.width,

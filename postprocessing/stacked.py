@@ -13,7 +13,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from snapshots import girder_box
+from run_geometry import from_record, girder_box
 
 from parsph.neighbours import CellGrid, count_pairs_within
 
@@ -31,12 +31,13 @@ def stacked(x, y, radius):
 def census(run_dir, within=0.1, every=1):
     """[(time, stacked water particles, of which near the girder)] over every `every`-th particle file."""
     run_dir = Path(run_dir)
-    case = json.loads((run_dir / "run.json").read_text())["case"]
-    box = girder_box(case)
+    record = json.loads((run_dir / "run.json").read_text())
+    case, description = record["case"], from_record(record)
+    box = girder_box(description)
     rows = []
     for path in sorted((run_dir / "particles").glob("particles_*.h5"))[::every]:
         with h5py.File(path, "r") as f:
-            water = f["kind"][...] == 0
+            water = f["kind"][...] == description["kinds"]["water"]
             x, y, t = f["x"][...][water], f["y"][...][water], float(f.attrs["time"])
         mask = stacked(x, y, within * case["sph"]["spacing"])
         near = 0

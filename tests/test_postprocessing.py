@@ -25,6 +25,7 @@ import case_reference  # noqa: E402
 import eps_study  # noqa: E402
 import plot_forces  # noqa: E402
 import report  # noqa: E402
+import run_geometry  # noqa: E402
 import snapshots  # noqa: E402
 import stacked  # noqa: E402
 import suction  # noqa: E402
@@ -85,11 +86,64 @@ def test_snapshots_write_flume_and_girder_views_from_the_nearest_files(run_dir, 
 
 def test_girder_view_skipped_without_a_girder_and_window_around_it():
     case = {"geometry": dict(GEOMETRY)}
-    x0, x1, y0, y1 = snapshots.views_for(case, ["flume", "girder"])["girder"]
+    x0, x1, y0, y1 = snapshots.views_for(run_geometry.legacy_description(case), ["flume", "girder"])["girder"]
     assert x0 < GEOMETRY["girder_x"] and x1 > GEOMETRY["girder_x"] + GEOMETRY["girder_width"]
     assert y0 <= 0 and y1 > GEOMETRY["girder_bottom"] + GEOMETRY["girder_depth"]
     case["geometry"]["girder"] = False
-    assert list(snapshots.views_for(case, ["flume", "girder"])) == ["flume"]
+    assert list(snapshots.views_for(run_geometry.legacy_description(case), ["flume", "girder"])) == ["flume"]
+
+
+def without_description(run_dir, dest):
+    """A copy of the run as parsph wrote it before it recorded the geometry's description."""
+    import h5py
+    old = copy_run(run_dir, dest)
+    record = json.loads((old / "run.json").read_text())
+    del record[run_geometry.KEY]
+    (old / "run.json").write_text(json.dumps(record))
+    for path in (old / "particles").glob("*.h5"):
+        with h5py.File(path, "a") as f:
+            del f.attrs[run_geometry.KEY]
+    return old
+
+
+def test_the_run_records_the_description_the_postprocessing_once_derived_from_the_case(run_dir):
+    record = json.loads((run_dir / "run.json").read_text())
+    snap = snapshots.read_snapshot(snapshots.output_files(run_dir)[-1][1])
+    assert snap["description"] == record[run_geometry.KEY] == run_geometry.of_run(run_dir)
+    assert run_geometry.legacy_description(record["case"], snap["body_names"]) == record[run_geometry.KEY]
+    g = record["case"]["geometry"]
+    assert run_geometry.girder_box(snap["description"]) == (g["girder_x"], g["girder_x"] + g["girder_width"],
+                                                            g["girder_bottom"], g["girder_bottom"] + g["girder_depth"])
+    assert snap["body_names"] == ["walls", "gate", "girder"] and snap["description"]["kinds"]["water"] == 0
+
+
+def test_a_run_folder_without_the_description_reads_the_same(run_dir, tmp_path):
+    old = without_description(run_dir, tmp_path / "old")
+    assert run_geometry.KEY not in json.loads((old / "run.json").read_text())
+    for (_, new_path), (_, old_path) in zip(snapshots.output_files(run_dir), snapshots.output_files(old)):
+        new, legacy = snapshots.read_snapshot(new_path), snapshots.read_snapshot(old_path)
+        assert legacy["description"] == new["description"]
+        assert np.array_equal(legacy["x"], new["x"]) and legacy["body_names"] == new["body_names"]
+    assert snapshots.views_for(legacy["description"], ["flume", "girder"]) == snapshots.views_for(
+        new["description"], ["flume", "girder"])
+    assert plot_forces.front_arrival_time(old) == plot_forces.front_arrival_time(run_dir) is not None
+    assert stacked.census(old) == stacked.census(run_dir)
+    assert eps_study.disorder(old, run_geometry.of_run(old), 0.6) == eps_study.disorder(
+        run_dir, run_geometry.of_run(run_dir), 0.6)
+
+
+def test_the_postprocessing_follows_the_recorded_description_not_the_case(run_dir, tmp_path):
+    moved = copy_run(run_dir, tmp_path / "moved")
+    record = json.loads((moved / "run.json").read_text())
+    # the girder where the case does not put it, and the water under another code: only the record says so
+    x0, x1, y0, y1 = record[run_geometry.KEY]["girder_box"]
+    record[run_geometry.KEY]["girder_box"] = [x0 - 0.1, x1 - 0.1, y0, y1]
+    (moved / "run.json").write_text(json.dumps(record))
+    diag = np.genfromtxt(run_dir / "diagnostics.csv", delimiter=",", names=True)
+    assert plot_forces.front_arrival_time(moved) == diag["t"][np.argmax(diag["front_x"] >= x0 - 0.1)]
+    assert plot_forces.front_arrival_time(moved) < plot_forces.front_arrival_time(run_dir)
+    assert run_geometry.zoom_bounds(run_geometry.of_run(moved))[0] == pytest.approx(
+        run_geometry.zoom_bounds(run_geometry.of_run(run_dir))[0] - 0.1)
 
 
 def test_snapshot_reads_water_and_walls_of_the_layout(run_dir):
