@@ -339,7 +339,7 @@ def validate(raw, source="<case>"):
 
 
 def _check_consistency(case, source):
-    geometry_type(case).check(case, source)
+    geometry_type(case).check(case.geometry, case.sph.spacing, source)
     _check_gauges_inside(case, source)
     _check_particle_count(case, source)
     dt = case.time.dt
@@ -382,7 +382,7 @@ def _check_xsph(case, source):
 BYTES_PER_PARTICLE = 1024
 
 
-def estimated_particles(case):
+def estimated_particles(case: Case) -> float:
     """Water and wall particles the case's geometry and spacing would create (walls from their outline)."""
     water, walls = geometry_type(case).estimate(case.geometry)
     dx = case.sph.spacing

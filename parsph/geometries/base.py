@@ -34,16 +34,16 @@ def no_girder(g: object) -> None:
 class GeometryType:
     """One [geometry] type of the case file, declared once: everything else asks it.
 
-    `g` below is the case's resolved [geometry] section. `check` raises a CaseError naming the key; `estimate`
-    gives the water's area and the walls' outline length before anything is built; `extent` is the walls'
-    extent, the whole-geometry view; with `open_right`, water past the extent's right edge leaves the
-    computation. `girder_box` and `loaded_body` say where the girder is and which wall body's load the forces
-    output records (None: no girder, no forces output).
+    `g` below is the case's resolved [geometry] section. `check(g, spacing, source)` raises a CaseError naming
+    the key and the case file `source`; `estimate` gives the water's area and the walls' outline length before
+    anything is built; `extent` is the walls' extent, the whole-geometry view; with `open_right`, water past
+    the extent's right edge leaves the computation. `girder_box` and `loaded_body` say where the girder is and
+    which wall body's load the forces output records (None: no girder, no forces output).
     """
 
     name: str
     keys: tuple[Key, ...]
-    check: Callable[[Case, str], None]
+    check: Callable[[object, float, str], None]
     build: Callable[[Case], Geometry]
     extent: Callable[[object], Box]
     estimate: Callable[[object], tuple[float, float]]
@@ -59,7 +59,8 @@ class GeometryType:
         return (x_min - margin, x_max if self.open_right else x_max + margin, y_min - margin, y_max + margin)
 
 
-def water_block(x_lo, x_hi, y_lo, y_hi, dx, gap, x_wall=None):
+def water_block(x_lo: float, x_hi: float, y_lo: float, y_hi: float, dx: float, gap: float,
+                x_wall: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Lattice at spacing dx for water filling [x_lo, x_hi] x [y_lo, y_hi] against walls at x_lo and y_lo.
 
     The first column and row sit `gap` off those walls (case.water_gap): one spacing (= r0) in the paper's

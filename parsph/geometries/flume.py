@@ -25,9 +25,7 @@ KEYS = (
 )
 
 
-def check(case: Case, source: str) -> None:
-    g = case.geometry
-    dx = case.sph.spacing
+def check(g, dx: float, source: str) -> None:
     if g.water_height > g.tank_wall_height + 1e-12:
         raise CaseError(f"{source}: [geometry] water_height = {g.water_height} puts water above the tank wall "
                         f"(tank_wall_height = {g.tank_wall_height})")
@@ -36,7 +34,7 @@ def check(case: Case, source: str) -> None:
                         f"(water_height = {g.water_height})")
     if min(g.tank_length, g.water_height) < 2 * dx:
         raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the reservoir")
-    girder.check(case, source, (0.0, g.flume_length), g.tank_wall_height)
+    girder.check(g, dx, source, (0.0, g.flume_length), g.tank_wall_height)
 
 
 def extent(g) -> Box:

@@ -2,16 +2,12 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..schema import CaseError, Key
 from ..walls import Segment
 from .base import Box
-
-if TYPE_CHECKING:
-    from ..config import Case
 
 BODY = "girder"
 
@@ -66,10 +62,8 @@ def outline_length(g) -> float:
     return 2 * (g.girder_width + g.girder_depth) if g.girder else 0.0
 
 
-def check(case: Case, source: str, bed: tuple[float, float], top: float) -> None:
-    """The girder on the bed's x range `bed`, below the walls' `top`, and at least two spacings across."""
-    g = case.geometry
-    dx = case.sph.spacing
+def check(g, dx: float, source: str, bed: tuple[float, float], top: float) -> None:
+    """The girder on the bed's x range `bed`, below the walls' `top`, and at least two spacings (dx) across."""
     if not g.girder:
         return
     if g.girder_x < bed[0] or g.girder_x + g.girder_width > bed[1]:

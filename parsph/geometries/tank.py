@@ -20,9 +20,7 @@ KEYS = (
 )
 
 
-def check(case: Case, source: str) -> None:
-    g = case.geometry
-    dx = case.sph.spacing
+def check(g, dx: float, source: str) -> None:
     if g.water_length > g.length + 1e-12:
         raise CaseError(f"{source}: [geometry] water_length = {g.water_length} puts water outside the tank "
                         f"(length = {g.length})")
@@ -32,7 +30,7 @@ def check(case: Case, source: str) -> None:
     if min(g.water_length, g.water_height) < 2 * dx:
         raise CaseError(f"{source}: [sph] spacing = {dx} is too coarse for the water block "
                         f"({g.water_length} x {g.water_height} m needs at least two particles across)")
-    girder.check(case, source, (0.0, g.length), g.wall_height)
+    girder.check(g, dx, source, (0.0, g.length), g.wall_height)
 
 
 def extent(g) -> Box:
