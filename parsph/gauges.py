@@ -1,11 +1,17 @@
 """Virtual instruments: pressure probes, velocity meters and wave gauges, sampled into gauges.csv."""
+from __future__ import annotations
+
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .outputs import Cadence, CSVSeries
+
+if TYPE_CHECKING:
+    from .solver import Simulation
 
 FIELDS = ["p", "vx", "vy"]  # read at every gauge point, so that one interpolation (one reduction) serves all
 ON_WALL = 0.25  # spacings: a gauge point this close to a wall's surface (either side) is on that wall ...
@@ -163,7 +169,7 @@ class Gauges(CSVSeries):
             record["drag"] = drag
         return {"gauges": record}
 
-    def drag_coefficient(self, sim):
+    def drag_coefficient(self, sim: Simulation) -> dict | None:
         """Effective drag coefficient C_D = Fx / (0.5 rho0 u^2 h) of the bore, per metre of span.
 
         Fx is the peak of the trailing moving average of the drag (forces.csv's Fx_avg over

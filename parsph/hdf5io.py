@@ -4,15 +4,21 @@ A file holds one dataset per particle field, rank r's rows at [sum of the counts
 and attributes (case, geometry_description, version, ranks, step, time). It is written under NAME.tmp and
 renamed when complete, so a job killed mid-write leaves no half-written file under the final name.
 """
+from __future__ import annotations
+
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 from mpi4py import MPI
 
 from . import __version__
+
+if TYPE_CHECKING:
+    from .solver import Simulation
 
 
 def choose_mode(requested="auto"):
@@ -26,7 +32,7 @@ def choose_mode(requested="auto"):
     return "mpio" if parallel else "gather"
 
 
-def file_attributes(sim, **extra):
+def file_attributes(sim: Simulation, **extra: object) -> dict:
     """What every HDF5 file of a run carries: the resolved case, the geometry's description for postprocessing
     (parsph.geometry.describe), code version, rank count, step and time."""
     return {"parsph_version": __version__, "case": json.dumps(sim.case.as_dict()), "case_file": sim.case.source,

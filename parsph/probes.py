@@ -13,7 +13,7 @@ class Probes:
         self.sim = sim
         self.latest = {}  # the latest global_diagnostics(), for the progress line
 
-    def global_diagnostics(self):
+    def global_diagnostics(self) -> dict:
         """Whole-domain sums and extremes for diagnostics.csv."""
         sim = self.sim
         P, domain = sim.particles, sim.domain

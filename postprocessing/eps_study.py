@@ -69,7 +69,7 @@ def nearest_neighbour_distances(x, y):
     return nearest
 
 
-def disorder(run_dir, description, time=DISORDER_TIME):
+def disorder(run_dir: str | Path, description: dict, time: float = DISORDER_TIME) -> tuple[float, float, int]:
     """(time of the file, coefficient of variation of nearest-neighbour distances near the girder, count)."""
     import h5py
     found = nearest_particle_file(run_dir, time)

@@ -35,7 +35,7 @@ def nearest(values, t):
     return min(values, key=lambda v: abs(v - t)) if values else None
 
 
-def set_water_threshold(threshold, water):
+def set_water_threshold(threshold: object, water: int) -> None:
     """kind == water: ParaView >= 5.10 has Lower/UpperThreshold, older versions ThresholdRange."""
     threshold.Scalars = ["POINTS", "kind"]
     try:
@@ -46,7 +46,7 @@ def set_water_threshold(threshold, water):
         threshold.ThresholdRange = [water, water]
 
 
-def girder_window(run_dir, margin=None):
+def girder_window(run_dir: str, margin: float | None = None) -> tuple[float, float, float, float] | None:
     """(cx, cy, half_height, width / height) of a window around the girder, from run.json's geometry
     description; None without a girder. The window of run_geometry.zoom_bounds."""
     bounds = run_geometry.zoom_bounds(run_geometry.of_run(run_dir), margin)

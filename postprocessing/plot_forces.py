@@ -67,7 +67,7 @@ def impact_time(t, fx, threshold=IMPACT_FORCE, window=CONTACT_WINDOW):
     return float(t[hit[0]]) if len(hit) else None
 
 
-def front_arrival_time(run_dir):
+def front_arrival_time(run_dir: str | Path) -> float | None:
     """First time diagnostics.csv's front_x reaches the girder's upstream face, or None (no girder, no
     diagnostics, or the front never got there)."""
     girder = run_geometry.girder_box(run_geometry.of_run(run_dir))

@@ -13,6 +13,7 @@ Reads only the run's output files (particles/*.h5, run.json); the views' bounds 
 import argparse
 import json
 import math
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -86,7 +87,7 @@ def domain_bounds(description: dict, snap: dict | None = None) -> tuple[float, f
     return pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max()
 
 
-def views_for(description: dict, views, zoom_margin: float | None = None) -> dict:
+def views_for(description: dict, views: Iterable[str], zoom_margin: float | None = None) -> dict:
     """{view name: bounds} for the requested views that exist for the run its description describes."""
     out = {}
     for view in views:

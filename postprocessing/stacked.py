@@ -28,7 +28,7 @@ def stacked(x, y, radius):
                               grid.span) > 0
 
 
-def census(run_dir, within=0.1, every=1):
+def census(run_dir: str | Path, within: float = 0.1, every: int = 1) -> list[tuple[float, int, int]]:
     """[(time, stacked water particles, of which near the girder)] over every `every`-th particle file."""
     run_dir = Path(run_dir)
     record = json.loads((run_dir / "run.json").read_text())
