@@ -1,11 +1,17 @@
 """Virtual instruments: pressure probes, velocity meters and wave gauges, sampled into gauges.csv."""
+from __future__ import annotations
+
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .outputs import Cadence, CSVSeries
+
+if TYPE_CHECKING:
+    from .solver import Simulation
 
 FIELDS = ["p", "vx", "vy"]  # read at every gauge point, so that one interpolation (one reduction) serves all
 ON_WALL = 0.25  # spacings: a gauge point this close to a wall's surface (either side) is on that wall ...
@@ -163,7 +169,7 @@ class Gauges(CSVSeries):
             record["drag"] = drag
         return {"gauges": record}
 
-    def drag_coefficient(self, sim):
+    def drag_coefficient(self, sim: Simulation) -> dict | None:
         """Effective drag coefficient C_D = Fx / (0.5 rho0 u^2 h) of the bore, per metre of span.
 
         Fx is the peak of the trailing moving average of the drag (forces.csv's Fx_avg over
@@ -171,11 +177,14 @@ class Gauges(CSVSeries):
         gauge's depth and velocity meter's u averaged over one averaging window from the bore's arrival
         at the wave gauge (its first reading of at least ARRIVAL_DEPTH spacings), dry readings left out.
         The upstream instruments are the level gauge and the velocity meter nearest upstream of the
-        girder's face (largest x below girder_x). Also recorded: h and u over the window of the peak,
-        and the raw drag peak. None without forces, those instruments, or a bore reaching the gauge.
+        girder's upstream face (largest x below it). Also recorded: h and u over the window of the peak,
+        and the raw drag peak. None without a girder, forces, those instruments, or a bore reaching the
+        gauge.
         """
-        g = sim.case.geometry
-        upstream = {kind: max((i for i in self.instruments if i.kind == kind and i.x < g.girder_x),
+        girder = sim.geometry_description["girder_box"]
+        if girder is None:
+            return None
+        upstream = {kind: max((i for i in self.instruments if i.kind == kind and i.x < girder[0]),
                               key=lambda i: i.x, default=None) for kind in ("level", "velocity")}
         if self.forces is None or not self.forces.rows or None in upstream.values() or not self.rows:
             return None

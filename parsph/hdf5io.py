@@ -1,18 +1,24 @@
 """Particle files in HDF5: every rank's rows written collectively (mpio driver) or gathered to rank 0; read back.
 
 A file holds one dataset per particle field, rank r's rows at [sum of the counts of ranks < r, + its count),
-and attributes (case, version, ranks, step, time). It is written under NAME.tmp and renamed when complete,
-so a job killed mid-write leaves no half-written file under the final name.
+and attributes (case, geometry_description, version, ranks, step, time). It is written under NAME.tmp and
+renamed when complete, so a job killed mid-write leaves no half-written file under the final name.
 """
+from __future__ import annotations
+
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 from mpi4py import MPI
 
 from . import __version__
+
+if TYPE_CHECKING:
+    from .solver import Simulation
 
 
 def choose_mode(requested="auto"):
@@ -26,9 +32,11 @@ def choose_mode(requested="auto"):
     return "mpio" if parallel else "gather"
 
 
-def file_attributes(sim, **extra):
-    """What every HDF5 file of a run carries: the resolved case, code version, rank count, step and time."""
+def file_attributes(sim: Simulation, **extra: object) -> dict:
+    """What every HDF5 file of a run carries: the resolved case, the geometry's description for postprocessing
+    (parsph.geometry.describe), code version, rank count, step and time."""
     return {"parsph_version": __version__, "case": json.dumps(sim.case.as_dict()), "case_file": sim.case.source,
+            "geometry_description": json.dumps(sim.geometry_description),
             "ranks": sim.domain.size, "step": sim.step_count, "time": sim.time, **extra}
 
 
