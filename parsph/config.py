@@ -45,8 +45,8 @@ SCHEMA = {
             "spread studies", non_negative=True),
         Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
         Key("scheme", str, "paper", "", "'paper': the paper's method, every key below at its default; 'modern': "
-            "density_diffusion = 'fourtakas', wall_layout = 'surface_fitted' and shifting = 'fickian' unless the case "
-            "sets them (README, Schemes)", choices=("paper", "modern")),
+            "density_diffusion = 'fourtakas' and wall_layout = 'surface_fitted' unless the case sets them (README, "
+            "Schemes)", choices=("paper", "modern")),
         Key("density_diffusion", str, "none", "", "a diffusion term in the continuity equation (5), delta h c0 "
             "times a Laplacian of the density over the water neighbours: 'none', the paper's; 'molteni' (Molteni & "
             "Colagrossi 2009); 'fourtakas', the same with each particle's hydrostatic density below the initial "
@@ -314,8 +314,7 @@ def _resolve_gauges(tables, source):
 
 
 # what [sph] scheme sets, for the keys a case leaves out
-SCHEMES = {"paper": {},
-           "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted", "shifting": "fickian"}}
+SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted"}}
 
 
 def validate(raw, source="<case>"):

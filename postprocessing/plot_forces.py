@@ -49,11 +49,20 @@ def read_case(run_dir):
 
 def label_of(run_dir):
     case = read_case(run_dir)
-    if case:
-        scheme = case["sph"].get("scheme", "paper")
-        return (f"{case['case']['name']} (eps = {case['sph']['xsph_eps']:g}, dx = {case['sph']['spacing'] * 1e3:g} mm"
-                + (")" if scheme == "paper" else f", {scheme} scheme)"))
-    return str(run_dir)
+    if not case:
+        return str(run_dir)
+    sph = case["sph"]
+    scheme = sph.get("scheme", "paper")
+    parts = [f"eps = {sph['xsph_eps']:g}", f"dx = {sph['spacing'] * 1e3:g} mm"]
+    if scheme != "paper":
+        parts.append(f"{scheme} scheme")
+    if sph.get("shifting", "none") != "none":
+        # session 7's rule, a threshold on the divergence of position, or today's on the concentration
+        rule = "div r", sph.get("shifting_surface")
+        if rule[1] is None:
+            rule = "C", sph.get("shifting_concentration")
+        parts.append(f"shifting where {rule[0]} >= {rule[1]:g}")
+    return f"{case['case']['name']} ({', '.join(parts)})"
 
 
 def impact_time(t, fx, threshold=IMPACT_FORCE, window=CONTACT_WINDOW):

@@ -439,3 +439,18 @@ def test_stacked_particles_are_those_within_the_radius_of_another_and_a_run_is_c
     assert all(0 <= near <= count for _, count, near in rows)
     stacked.main([str(run_dir), "--every", "2"])
     assert capsys.readouterr().out.count("within 0.1 spacing of another") == len(rows[::2])
+
+
+@pytest.mark.parametrize("sph, words", [
+    ({"scheme": "paper"}, "(eps = 0.01, dx = 10 mm)"),
+    ({"scheme": "modern", "shifting": "fickian", "shifting_concentration": 0.98},
+     "(eps = 0.01, dx = 10 mm, modern scheme, shifting where C >= 0.98)"),
+    ({"scheme": "modern"}, "(eps = 0.01, dx = 10 mm, modern scheme)"),
+    ({"scheme": "modern", "shifting": "fickian", "shifting_surface": 1.5},
+     "(eps = 0.01, dx = 10 mm, modern scheme, shifting where div r >= 1.5)"),
+    ({"scheme": "paper", "shifting": "none", "shifting_concentration": 0.98}, "(eps = 0.01, dx = 10 mm)"),
+])
+def test_a_runs_label_names_its_scheme_and_its_shifting_rule(tmp_path, sph, words):
+    case = {"case": {"name": "girder_coarse"}, "sph": {"xsph_eps": 0.01, "spacing": 0.01, **sph}}
+    (tmp_path / "run.json").write_text(json.dumps({"case": case}))
+    assert plot_forces.label_of(tmp_path) == f"girder_coarse {words}"
