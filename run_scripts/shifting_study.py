@@ -1,12 +1,12 @@
 """Particle shifting's threshold against the swelling of the water: Buchner's dam break with the modern scheme.
 
-Each `--set` list (one per run, quoted; the modern scheme at 5 mm and its defaults otherwise) gives the wall
+Each argument (one run's overrides, quoted; the modern scheme with shifting at 5 mm otherwise) gives the wall
 probe's plateau 3 < T < 5 against the experiment's, the highest water on the downstream wall (run-up), and at
 T = 6 the share of the 0.1 x 0.1 m corner at the wall's foot that the water particles fill (count times
 spacing squared over the area) with their mean concentration C. Water that swells runs higher and fills the
 corner less: a shift that moves particles outward shows in both, and its continuity-equation density does not.
-Usage: python run_scripts/shifting_study.py 'sph.shifting="none"' 'sph.shifting_concentration=0.95' ...
-(each argument is one run's overrides, separated by spaces inside the quotes; no argument: the modern default).
+Usage: python run_scripts/shifting_study.py 'sph.shifting="none"' 'sph.shifting_concentration=0.95' ''
+(overrides separated by spaces inside the quotes; '' or no argument: shifting at its default threshold).
 Runs on one core; a 5 mm run takes about 3 minutes here.
 """
 import math
@@ -48,8 +48,8 @@ class WallWater(Plugin):
 
 
 def run(overrides):
-    case = load_case(HERE / "dam_break_buchner.toml", ['sph.scheme="modern"', "sph.spacing=0.005",
-                                                       "output.progress=false", *overrides])
+    case = load_case(HERE / "dam_break_buchner.toml", ['sph.scheme="modern"', 'sph.shifting="fickian"',
+                                                       "sph.spacing=0.005", "output.progress=false", *overrides])
     height = case.geometry.water_height
     wall_water = WallWater(0.005, case.geometry.length, case.sph.spacing)
     with tempfile.TemporaryDirectory() as folder:
