@@ -57,11 +57,11 @@ def label_of(run_dir):
     if scheme != "paper":
         parts.append(f"{scheme} scheme")
     if sph.get("shifting", "none") != "none":
-        # session 7's rule, a threshold on the divergence of position, or today's on the concentration
-        rule = "div r", sph.get("shifting_surface")
-        if rule[1] is None:
-            rule = "C", sph.get("shifting_concentration")
-        parts.append(f"shifting where {rule[0]} >= {rule[1]:g}")
+        # session 7's runs shifted by a threshold on the divergence of position, later ones on the concentration
+        if "shifting_surface" in sph:
+            parts.append(f"shifting where div r >= {sph['shifting_surface']:g}")
+        else:
+            parts.append(f"shifting where C >= {sph['shifting_concentration']:g}")
     return f"{case['case']['name']} ({', '.join(parts)})"
 
 

@@ -11,54 +11,40 @@ Runs on one core; a 5 mm run takes about 3 minutes here.
 """
 import math
 import sys
-import tempfile
-from pathlib import Path
 
-import numpy as np
-from mpi4py import MPI
-
-from parsph.config import load_case
-from parsph.gauges import Gauges
 from parsph.outputs import Plugin
 from parsph.particles import FLUID
-from parsph.solver import Simulation
-from validate_core import HERE, G, buchner_reference, pressure_measures
+from validate_core import buchner, buchner_reference, pressure_measures
 
 CORNER = 0.1  # m: the corner's side, and the band beside the wall in which the run-up is read
 
 
 class WallWater(Plugin):
     """The highest water particle within CORNER of the downstream wall, and at the last call the corner's fill
-    and its mean concentration."""
+    and, for a run that shifts, its mean concentration."""
 
-    def __init__(self, interval, length, spacing):
+    def __init__(self, interval):
         super().__init__(interval)
-        self.length, self.spacing = length, spacing
         self.runup, self.fill, self.concentration = 0.0, math.nan, math.nan
 
     def write(self, sim):
         P = sim.particles
+        length, spacing = sim.case.geometry.length, sim.case.sph.spacing
         water = P.owned("kind") == FLUID
         x, y = P.owned("x")[water], P.owned("y")[water]
-        beside = x > self.length - CORNER
+        beside = x > length - CORNER
         self.runup = max(self.runup, float(y[beside].max(initial=0.0)))
         corner = beside & (y < CORNER)
-        self.fill = corner.sum() * self.spacing ** 2 / CORNER ** 2
-        self.concentration = float(P.owned("concentration")[water][corner].mean()) if corner.any() else math.nan
+        self.fill = corner.sum() * spacing ** 2 / CORNER ** 2
+        if sim.case.sph.shifting != "none" and corner.any():
+            self.concentration = float(P.owned("concentration")[water][corner].mean())
 
 
 def run(overrides):
-    case = load_case(HERE / "dam_break_buchner.toml", ['sph.scheme="modern"', 'sph.shifting="fickian"',
-                                                       "sph.spacing=0.005", "output.progress=false", *overrides])
-    height = case.geometry.water_height
-    wall_water = WallWater(0.005, case.geometry.length, case.sph.spacing)
-    with tempfile.TemporaryDirectory() as folder:
-        Simulation(case, MPI.COMM_SELF, [Gauges(folder, case.gauges), wall_water]).run()
-        rows = np.genfromtxt(Path(folder) / "gauges.csv", delimiter=",", skip_header=1)
-    t, p = rows[:, 0] * math.sqrt(G / height), np.nan_to_num(rows[:, 1]) / (case.fluid.rho0 * G * height)
+    wall_water = WallWater(0.005)
+    t, p = buchner("modern", 0.005, "velocity", ['sph.shifting="fickian"', *overrides], [wall_water])
     _, _, plateau, _ = pressure_measures(t, p, p)
-    concentration = wall_water.concentration if case.sph.shifting != "none" else math.nan
-    return plateau, wall_water.runup, wall_water.fill, concentration
+    return plateau, wall_water.runup, wall_water.fill, wall_water.concentration
 
 
 def main(args):

@@ -92,13 +92,14 @@ def dam_break(columns, h_over_dx, scheme, layout, xsph):
     return t * math.sqrt(2 * G / A), x / A
 
 
-def buchner(scheme, spacing, xsph):
-    """The wall probe's pressure of Buchner's dam break as (T, p / (rho g H)), T = t sqrt(g / H)."""
+def buchner(scheme, spacing, xsph, overrides=(), plugins=()):
+    """The wall probe's pressure of Buchner's dam break as (T, p / (rho g H)), T = t sqrt(g / H); `overrides` of
+    the case after the scheme's, `plugins` run beside the gauges."""
     case = load_case(HERE / "dam_break_buchner.toml", [f'sph.scheme="{scheme}"', f"sph.spacing={spacing}",
-                                                       f'sph.xsph="{xsph}"', "output.progress=false"])
+                                                       f'sph.xsph="{xsph}"', "output.progress=false", *overrides])
     height = case.geometry.water_height
     with tempfile.TemporaryDirectory() as folder:
-        Simulation(case, MPI.COMM_SELF, [Gauges(folder, case.gauges)]).run()
+        Simulation(case, MPI.COMM_SELF, [Gauges(folder, case.gauges), *plugins]).run()
         rows = np.genfromtxt(Path(folder) / "gauges.csv", delimiter=",", skip_header=1)
     return rows[:, 0] * math.sqrt(G / height), np.nan_to_num(rows[:, 1]) / (case.fluid.rho0 * G * height)
 
