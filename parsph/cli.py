@@ -64,9 +64,9 @@ def install_stop_handlers(sim):
     """SIGTERM (a cluster's wall-clock limit) or a first SIGINT asks for a checkpoint and a clean stop at the
     end of the step; a second SIGINT interrupts at once."""
     def request_stop(signum, frame):
-        if signum == signal.SIGINT and sim.stop_requested:
+        if signum == signal.SIGINT and sim.stop_signalled:
             raise KeyboardInterrupt
-        sim.stop_requested = True
+        sim.stop_signalled = True
         log.warning("%s received: stopping after this step with a checkpoint", signal.Signals(signum).name)
 
     signal.signal(signal.SIGTERM, request_stop)

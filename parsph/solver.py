@@ -88,7 +88,9 @@ class Simulation:
         self.probes = Probes(self)
         self.dt_bound, self.dt_bound_step = math.inf, None
         self.xsph_eps_range = (math.inf, -math.inf)  # smallest and largest eps a step of this run applied
-        # set by a signal handler; acted on by all ranks together, through the health check's reduction
+        # stop_signalled is this rank's, set by a signal handler at any moment; stop_requested is every rank's
+        # alike, set only from the health check's reduction, so that all ranks leave the loop after the same step
+        self.stop_signalled = False
         self.stop_requested = False
         self.wall_started = wallclock.perf_counter()
         self.wall_clock = 0.0
@@ -208,11 +210,11 @@ class Simulation:
         # every rank the same stop request and wall clock (the slowest rank's) for checkpoints, and the next
         # step's dt (the maximum of -dt is minus the minimum)
         any_bad, drift, stop, wall, minus_dt = self.domain.max_all([
-            float(bad), self.domain.drift_outside(P.owned("x")), float(self.stop_requested),
+            float(bad), self.domain.drift_outside(P.owned("x")), float(self.stop_signalled),
             wallclock.perf_counter() - self.wall_started, -self.local_dt_bound(rho_max, a2)])
         self.dt_bound, self.dt_bound_step = -minus_dt, self.step_count
         self.must_migrate = self.must_migrate or drift > self.domain.drift_allowed
-        self.stop_requested = stop > 0.0
+        self.stop_requested = bool(stop > 0.0)
         self.wall_clock = wall
         if any_bad > 0.0:
             detail = ""
@@ -232,8 +234,8 @@ class Simulation:
 
         With `until` before the end time, the loop pauses there ("paused") without finalising the plugins, and
         a later call goes on (the benchmark times stretches of a run this way). A stop request (see
-        `stop_requested`) ends the run after the step in which every rank saw it, once the plugins (a
-        checkpoint among them) have had that step.
+        `stop_signalled`) ends the run after the step whose health check reduced it, the same step on every rank,
+        once the plugins (a checkpoint among them) have had that step.
         """
         end = self.case.time.end_time if until is None else min(until, self.case.time.end_time)
         # the shortest step the loop takes to land on an output time, and the slack in reaching one: a millionth

@@ -178,3 +178,26 @@ def test_an_enormous_end_time_steps_at_the_cfl_bound_not_at_a_fraction_of_it(com
     assert sim.run() == "interrupted"
     # 30 steps of at most the CFL bound, C h / c0 = 0.2 x 0.005 / 14.0 s, some shortened onto output times
     assert sim.step_count == 30 and 0.0 < sim.time <= 30 * 0.2 * 0.005 / case.sound_speed
+
+
+def test_a_signal_between_the_reduction_and_the_loop_waits_for_the_next_reduction(comm):
+    """A signal handler sets only this rank's stop_signalled: the loop leaves after the step whose health check
+    reduced it, never between a reduction and the loop's test, where the other ranks would step on alone."""
+    from parsph.outputs import Plugin
+
+    class SignalAfterStepTen(Plugin):
+        def __init__(self):
+            super().__init__()
+            self.interval = 0.001
+            self.requested_at_signal = None
+
+        def after_step(self, sim):
+            super().after_step(sim)
+            if sim.step_count == 10:
+                sim.stop_signalled = True
+                self.requested_at_signal = sim.stop_requested
+
+    signaller = SignalAfterStepTen()
+    sim = Simulation(tank_case(time={"end_time": 1.0}), comm, [signaller])
+    assert sim.run() == "interrupted"
+    assert signaller.requested_at_signal is False and sim.step_count == 11
