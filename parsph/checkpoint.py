@@ -6,7 +6,7 @@ import numpy as np
 
 from . import hdf5io
 from .ledger import PER_RANK, ParticleLedger
-from .particles import FIELDS, ParticleSet
+from .particles import CHECKPOINT_FIELDS, ParticleSet
 
 SLOWEST = {"over_ranks": "max"}  # the file holds the largest over ranks, every rank takes it back
 
@@ -55,7 +55,8 @@ def save(path, sim, mode, plugin_states):
     attrs = hdf5io.file_attributes(sim, **attributes(sim.domain, sim.counters, sim.ledger), cuts=sim.domain.cuts,
                                    must_migrate=sim.must_migrate, plugins=json.dumps(plugin_states), hdf5_mode=mode)
     particles = sim.particles
-    hdf5io.write_particles(path, sim.domain.comm, mode, {name: particles.owned(name) for name in FIELDS}, attrs)
+    hdf5io.write_particles(path, sim.domain.comm, mode, {name: particles.owned(name) for name in CHECKPOINT_FIELDS},
+                         attrs)
 
 
 @dataclass
@@ -80,7 +81,7 @@ def restore(path, domain):
         lo, hi = np.linspace(0, counts.sum(), domain.size + 1).astype(np.int64)[domain.rank : domain.rank + 2]
     particles = ParticleSet(hi - lo)
     # a checkpoint from before a field was added lacks it: add_owned starts it at zero
-    particles.add_owned(**hdf5io.read_fields(path, list(FIELDS), slice(int(lo), int(hi)), missing_ok=True))
+    particles.add_owned(**hdf5io.read_fields(path, list(CHECKPOINT_FIELDS), slice(int(lo), int(hi)), missing_ok=True))
     if same_ranks:
         domain.set_cuts(attrs["cuts"])
         must_migrate = bool(attrs["must_migrate"])

@@ -14,11 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 from mpi4py import MPI
 
-from .particles import FIELDS, FLUID, ParticleSet
+from .particles import FIELDS, FLUID, HALO_FIELDS, STRAIN_FIELDS, ParticleSet
 
-# what a neighbour's kernels read of a halo particle before pass 1, and after it
-HALO_FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
-STRAIN_FIELDS = ("sxx", "sxy", "syy")
 # a wall particle is never a target and only water within 2h scans it: in the benchmark's dam break at 20 000
 # particles, wall particles were 0.7 % of the candidates the water scanned, and most of the floor is far from
 # any water. At a weight of 0.25 the rank holding the long floor got 1.5 % less water than its share.
@@ -157,7 +154,7 @@ class Domain:
         keep = np.ones(P.n_owned, bool)
         keep[leaving] = False
         P.keep_owned(keep)
-        P.add_owned(**{name: received[:, c].astype(FIELDS[name]) for c, name in enumerate(names)})
+        P.add_owned(**{name: received[:, c].astype(FIELDS[name].dtype) for c, name in enumerate(names)})
 
     def exchange_halo(self, particles: ParticleSet) -> None:
         """Append copies of the partners' owned particles within `reach` of this rank's slab as halo rows."""

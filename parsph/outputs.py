@@ -15,6 +15,7 @@ import numpy as np
 
 from . import __version__, checkpoint
 from .hdf5io import file_attributes, temporary_name, write_particles
+from .particles import WRITTEN_FIELDS
 from .xdmf import write_run_collections
 
 if TYPE_CHECKING:
@@ -277,7 +278,6 @@ class ParticleOutput(Plugin):
     the particles.pvd and walls.pvd series (see parsph.vtk)."""
 
     name = "particles"
-    FIELDS = ("x", "y", "vx", "vy", "rho", "p", "m", "kind", "body", "gid")
 
     def __init__(self, out_dir, interval, mode, vtk):
         super().__init__(interval)
@@ -310,12 +310,13 @@ class ParticleOutput(Plugin):
         self.entries = [tuple(e) for e in state["entries"] if (self.out_dir / e[1]).exists()]
 
     def contents(self, sim):
-        """What a particle file holds of the simulation now: this rank's rows of FIELDS, and the active walls."""
+        """What a particle file holds of the simulation now: this rank's rows of the written fields, and the active
+        walls."""
         w = sim.walls
         active = w.active()
         walls = {"start": w.start[active], "end": w.end[active], "body": w.body[active],
                  "velocity": w.velocity[active], "body_names": json.dumps(w.bodies)}
-        return {name: sim.particles.owned(name) for name in self.FIELDS}, walls
+        return {name: sim.particles.owned(name) for name in WRITTEN_FIELDS}, walls
 
     def write(self, sim):
         path = self.out_dir / "particles" / f"particles_{self.index:06d}.h5"

@@ -1,4 +1,8 @@
 """One particle set as contiguous arrays, with owned | halo | ghost segments and global ids."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
 import numba
 import numpy as np
 
@@ -6,19 +10,66 @@ FLUID = 0
 WALL = 1
 GHOST = 2
 
-# Fields every particle carries, and their dtypes. State fields are integrated; the rest are outputs
-# of a force evaluation or bookkeeping that follows the particle through reordering and migration.
+# when a halo row receives a field from its owner: with the positions, before pass 1, or once pass 1 has computed it
+BEFORE_PASS_1 = "before pass 1"
+AFTER_PASS_1 = "after pass 1"
+# how a ghost row gets a field: the parent's value, the parent's position or velocity mirrored across the wall
+# line, the parent's tensor mirrored (R S R^T, after pass 1), or a value of the ghost's own (its kind, its wall's
+# body, the parent's pressure plus the hydrostatic head)
+GHOST_COPY = "copy"
+GHOST_MIRROR_VECTOR = "mirror vector"
+GHOST_MIRROR_TENSOR = "mirror tensor"
+GHOST_OWN = "own"
+
+
+@dataclass(frozen=True)
+class Field:
+    """How the solver stores and carries one particle field. `halo` and `ghost` are None for a field no
+    neighbour reads (a ghost's row of it is left as it was); `written` puts it in every particle file."""
+
+    dtype: type
+    halo: str | None = None
+    ghost: str | None = None
+    written: bool = False
+    checkpointed: bool = True
+
+
+# Every field a particle carries. State fields are integrated; the rest are outputs of a force evaluation or
+# bookkeeping that follows the particle through reordering and migration, which carry every field.
 FIELDS = {
-    "x": np.float64, "y": np.float64, "vx": np.float64, "vy": np.float64,
-    "rho": np.float64, "p": np.float64, "m": np.float64,
-    "kind": np.int8, "body": np.int16, "gid": np.int64,
-    "ax": np.float64, "ay": np.float64, "drho": np.float64,
-    "xsph_x": np.float64, "xsph_y": np.float64,
-    "sxx": np.float64, "sxy": np.float64, "syy": np.float64,
+    "x": Field(np.float64, BEFORE_PASS_1, GHOST_MIRROR_VECTOR, written=True),
+    "y": Field(np.float64, BEFORE_PASS_1, GHOST_MIRROR_VECTOR, written=True),
+    "vx": Field(np.float64, BEFORE_PASS_1, GHOST_MIRROR_VECTOR, written=True),
+    "vy": Field(np.float64, BEFORE_PASS_1, GHOST_MIRROR_VECTOR, written=True),
+    "rho": Field(np.float64, BEFORE_PASS_1, GHOST_COPY, written=True),
+    "p": Field(np.float64, BEFORE_PASS_1, GHOST_OWN, written=True),
+    "m": Field(np.float64, BEFORE_PASS_1, GHOST_COPY, written=True),
+    "kind": Field(np.int8, BEFORE_PASS_1, GHOST_OWN, written=True),
+    "body": Field(np.int16, BEFORE_PASS_1, GHOST_OWN, written=True),
+    "gid": Field(np.int64, BEFORE_PASS_1, written=True),
+    "ax": Field(np.float64), "ay": Field(np.float64), "drho": Field(np.float64),
+    "xsph_x": Field(np.float64), "xsph_y": Field(np.float64),
+    "sxx": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
+    "sxy": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
+    "syy": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
     # pass 1's particle concentration, its gradient and the density's rate of change along -grad C: the shifting's
-    "grad_c_x": np.float64, "grad_c_y": np.float64, "concentration": np.float64, "density_along_shift": np.float64,
-    "n_neigh": np.int32,
+    "grad_c_x": Field(np.float64), "grad_c_y": Field(np.float64), "concentration": Field(np.float64),
+    "density_along_shift": Field(np.float64),
+    "n_neigh": Field(np.int32),
 }
+
+
+def fields_where(**rule) -> tuple[str, ...]:
+    """The names of the fields whose attributes have the given values, in the table's order."""
+    return tuple(name for name, f in FIELDS.items() if all(getattr(f, key) == value for key, value in rule.items()))
+
+
+# what a neighbour's kernels read of a halo particle before pass 1, and after it
+HALO_FIELDS = fields_where(halo=BEFORE_PASS_1)
+STRAIN_FIELDS = fields_where(halo=AFTER_PASS_1)
+GHOST_COPIED_FIELDS = fields_where(ghost=GHOST_COPY)
+WRITTEN_FIELDS = fields_where(written=True)
+CHECKPOINT_FIELDS = fields_where(checkpointed=True)
 
 
 class ParticleSet:
@@ -30,7 +81,7 @@ class ParticleSet:
 
     def __init__(self, capacity=0):
         self.capacity = max(int(capacity), 16)
-        self.arrays = {name: np.zeros(self.capacity, dtype) for name, dtype in FIELDS.items()}
+        self.arrays = {name: np.zeros(self.capacity, field.dtype) for name, field in FIELDS.items()}
         # each field is also a plain attribute (P.x), kept pointing at the same array as self.arrays: the
         # step reads about a hundred of them, and a __getattr__ lookup cost a tenth of its fixed overhead
         self.__dict__.update(self.arrays)

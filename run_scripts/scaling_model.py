@@ -23,7 +23,7 @@ import time
 import numpy as np
 from mpi4py import MPI
 
-from parsph.domain import HALO_FIELDS, STRAIN_FIELDS
+from parsph.particles import HALO_FIELDS, STRAIN_FIELDS
 
 MESSAGES_PER_STEP = 6
 ALLREDUCES_PER_STEP = 2

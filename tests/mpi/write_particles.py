@@ -14,6 +14,7 @@ from mpi4py import MPI
 from parsph.cli import configure_threads
 from parsph.config import validate
 from parsph.outputs import ParticleOutput
+from parsph.particles import WRITTEN_FIELDS
 from parsph.solver import Simulation
 
 
@@ -29,7 +30,7 @@ def main():
         if comm.Get_rank() == 0:
             (out / mode).mkdir(parents=True, exist_ok=True)
         writer.start(sim)
-    names = ParticleOutput.FIELDS
+    names = WRITTEN_FIELDS
     gathered = comm.gather({name: sim.particles.owned(name).copy() for name in names}, root=0)
     if comm.Get_rank() == 0:
         np.savez(out / "state.npz", time=sim.time, step=sim.step_count,
