@@ -11,7 +11,7 @@ from .formulas import SUPPORT, tait_density, tait_pressure
 from .interactions import particle_factors, pass_one, pass_two
 from .neighbours import CellGrid
 from .particles import FLUID, GHOST, WALL
-from .walls import count_ghosts, fill_ghosts, mirror_strain
+from .walls import copy_from_parents, count_ghosts, fill_ghosts, mirror_strain
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -182,7 +182,8 @@ class ForceEvaluation:
         P.reserve(n_src + n_ghost)
         self.ghost_parent = self.scratch.get("ghost_parent", n_src + n_ghost, np.int64)
         self.ghost_reflection = self.scratch.get("ghost_reflection", n_src + n_ghost, shape=(4,))
-        fill_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.m, P.kind, P.body, counts, offsets, n_src, FLUID, GHOST,
+        fill_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.kind, P.body, counts, offsets, n_src, FLUID, GHOST,
                     start, tangent, normal, extent, velocity, body, corners, reach, self.ghost_parent,
                     self.ghost_reflection, self.ghost_gravity_head)
+        copy_from_parents(P.arrays, self.ghost_parent, n_src, n_src + n_ghost)
         P.n_ghost = n_ghost

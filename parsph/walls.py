@@ -4,6 +4,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .particles import GHOST_COPIED_FIELDS
+
 
 @dataclass(frozen=True)
 class Segment:
@@ -243,11 +245,12 @@ def _reflection(nx, ny):
 
 
 @numba.njit(parallel=True, cache=True)
-def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, counts, offsets, n_src, fluid_kind, ghost_kind,
+def fill_ghosts(x, y, vx, vy, rho, p, kind, body, counts, offsets, n_src, fluid_kind, ghost_kind,
                 start, tangent, normal, extent, velocity, seg_body, corners, reach, parent,
                 reflection, gravity_head):
-    """Write the counts[i] ghost rows of particle i at n_src + offsets[i]: mirrored position and velocity,
-    the parent's other fields, and its pressure plus gravity_head * rho * (height of the parent above the ghost):
+    """Write the counts[i] ghost rows of particle i at n_src + offsets[i]: mirrored position and velocity, its
+    kind and the wall's body, its parent (the fields copied from the parent follow, see copy_from_parents), and
+    the parent's pressure plus gravity_head * rho * (height of the parent above the ghost):
     gravity_head = g gives the wall the hydrostatic pressure gradient of still water, dp/dn = rho g . n (a fixed
     or steadily moving wall; none of parsph's walls accelerates after the gate's start), 0 the paper's copy.
 
@@ -262,7 +265,7 @@ def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, counts, offsets, n_src, flu
         for s in range(n_seg):
             if _mirrors(x[i], y[i], s, corners, start, tangent, normal, extent, reach):
                 gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], s, start, normal, velocity)
-                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[s], x, y, vx, vy, rho, p, m, kind, body,
+                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[s], x, y, vx, vy, rho, p, kind, body,
                              ghost_kind, parent, gravity_head)
                 r00, r01, r10, r11 = _reflection(normal[s, 0], normal[s, 1])
                 reflection[g, 0] = r00
@@ -276,7 +279,7 @@ def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, counts, offsets, n_src, flu
                 b = corners[k, 1]
                 gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], a, start, normal, velocity)
                 gx, gy, gvx, gvy = _mirror(gx, gy, gvx, gvy, b, start, normal, velocity)
-                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[a], x, y, vx, vy, rho, p, m, kind, body,
+                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[a], x, y, vx, vy, rho, p, kind, body,
                              ghost_kind, parent, gravity_head)
                 a00, a01, a10, a11 = _reflection(normal[a, 0], normal[a, 1])
                 b00, b01, b10, b11 = _reflection(normal[b, 0], normal[b, 1])
@@ -288,18 +291,24 @@ def fill_ghosts(x, y, vx, vy, rho, p, m, kind, body, counts, offsets, n_src, flu
 
 
 @numba.njit(inline="always", cache=True)
-def _write_ghost(g, i, gx, gy, gvx, gvy, ghost_body, x, y, vx, vy, rho, p, m, kind, body, ghost_kind, parent,
+def _write_ghost(g, i, gx, gy, gvx, gvy, ghost_body, x, y, vx, vy, rho, p, kind, body, ghost_kind, parent,
                  gravity_head):
     x[g] = gx
     y[g] = gy
     vx[g] = gvx
     vy[g] = gvy
-    rho[g] = rho[i]
     p[g] = p[i] + gravity_head * rho[i] * (y[i] - gy)
-    m[g] = m[i]
     kind[g] = ghost_kind
     body[g] = ghost_body
     parent[g] = i
+
+
+def copy_from_parents(arrays: dict[str, np.ndarray], parent: np.ndarray, first: int, last: int) -> None:
+    """Give the ghost rows [first, last) their parents' values of every field the field table marks as copied."""
+    rows = parent[first:last]
+    for name in GHOST_COPIED_FIELDS:
+        array = arrays[name]
+        array[first:last] = array[rows]
 
 
 @numba.njit(cache=True)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from parsph.particles import FLUID, GHOST
-from parsph.walls import Segment, Walls, count_ghosts, fill_ghosts, mirror_strain
+from parsph.walls import Segment, Walls, copy_from_parents, count_ghosts, fill_ghosts, mirror_strain
 
 
 def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0):
@@ -24,9 +24,10 @@ def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0):
     bodies = np.zeros(total, np.int16)
     parent = np.zeros(total, np.int64)
     reflection = np.zeros((total, 4))
-    fill_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], arrays["m"],
-                kinds, bodies, counts, offsets, n, FLUID, GHOST, start, tangent, normal, extent, velocity, body,
-                corners, reach, parent, reflection, gravity_head)
+    fill_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], kinds, bodies,
+                counts, offsets, n, FLUID, GHOST, start, tangent, normal, extent, velocity, body, corners, reach,
+                parent, reflection, gravity_head)
+    copy_from_parents(arrays, parent, n, total)
     return arrays, kinds, parent, reflection, counts
 
 
