@@ -8,14 +8,17 @@ import numba
 import numpy as np
 
 from .formulas import SUPPORT, tait_density, tait_pressure
-from .interactions import particle_factors, pass_one, pass_two
+from .interactions import KernelConstants, particle_factors, pass_one, pass_two
 from .neighbours import CellGrid
 from .particles import FLUID, GHOST, WALL
 from .walls import copy_from_parents, count_ghosts, fill_ghosts, mirror_strain
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def equation_of_state(n, kind, rho, p, rho0, b, gamma):
+def equation_of_state(constants, n, kind, rho, p):
+    rho0 = constants.rho0
+    b = constants.b_eos
+    gamma = constants.gamma
     for i in numba.prange(n):
         if kind[i] == FLUID:
             p[i] = tait_pressure(rho[i], rho0, b, gamma)
@@ -70,18 +73,11 @@ class ForceEvaluation:
         self.walls = walls
         self.surface_height = surface_height
         self.h = case.smoothing_length
-        self.rho0 = case.fluid.rho0
-        self.gamma = case.fluid.gamma
-        self.b_eos = b_eos
+        self.constants = KernelConstants.of_case(case, b_eos)
         self.timers = timers
         self.scratch = scratch
         # a wide halo holds every neighbour of the halo rows that owned rows read, so their strain is computed here
         self.wide_halo = case.parallel.strain_halo == "wide"
-        # the density diffusion's 2 delta h c0 (pass_one), 0 without it
-        self.diffusion = (2.0 * s.density_diffusion_delta * self.h * case.sound_speed
-                          if s.density_diffusion != "none" else 0.0)
-        # pass 1 sums the particle concentration and its gradient only for a case that shifts its particles
-        self.shifting = s.shifting != "none"
         self.ghost_gravity_head = case.fluid.gravity if s.ghost_pressure == "hydrostatic" else 0.0
         self.grid = CellGrid(*box, SUPPORT * self.h)
         # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours in the support,
@@ -91,12 +87,11 @@ class ForceEvaluation:
 
     def evaluate(self, P, domain):
         """One evaluation at the current (predicted) state of the particles P; returns the rows evaluated."""
-        s = self.case.sph
         g = self.grid
         phase = self.timers.phase
         buffer = self.scratch.get
         with phase("pressure"):
-            equation_of_state(P.n_owned, P.kind, P.rho, P.p, self.rho0, self.b_eos, self.gamma)
+            equation_of_state(self.constants, P.n_owned, P.kind, P.rho, P.p)
         with phase("halo"):
             domain.exchange_halo(P)
         with phase("ghosts"):
@@ -139,22 +134,19 @@ class ForceEvaluation:
         c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy = (buffer(name, n) for name in
                                                         ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
         with phase("pass 2"):
-            particle_factors(n, P.p, P.rho, P.sxx, P.sxy, P.syy, self.b_eos, self.gamma, self.case.fluid.viscosity,
-                             c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy)
-            pass_two(P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, self.h, listed, n_listed,
-                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, s.alpha, s.beta, s.spacing,
-                     self.case.repulsion_strength, s.repulsion_n1, s.repulsion_n2, 0.0, -self.case.fluid.gravity,
-                     self.walls.body_centres, P.ax, P.ay, reaction)
+            particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
+                             tau_yy)
+            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, listed, n_listed,
+                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
         return n
 
     def pass_one(self, P, rows, listed, n_listed):
         """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
         g = self.grid
-        pass_one(rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, self.h, self.case.sph.spacing, g.cell_of,
-                 g.cell_start, g.order, g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
-                 P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.n_neigh, listed, n_listed,
-                 self.diffusion, self.rho_diffused, self.shifting)
+        pass_one(self.constants, rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, g.cell_of, g.cell_start, g.order,
+                 g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y, P.grad_c_x, P.grad_c_y,
+                 P.concentration, P.density_along_shift, P.n_neigh, listed, n_listed, self.rho_diffused)
 
     def diffused_density(self, P):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or
@@ -165,7 +157,8 @@ class ForceEvaluation:
             return P.rho
         n_sources, n = P.n_owned + P.n_halo, P.n_total
         out = self.scratch.get("rho_dynamic", n)
-        dynamic_density(n_sources, P.kind, P.y, P.rho, self.rho0, self.b_eos, self.gamma, self.case.fluid.gravity,
+        c = self.constants
+        dynamic_density(n_sources, P.kind, P.y, P.rho, c.rho0, c.b_eos, c.gamma, self.case.fluid.gravity,
                         self.surface_height, out)
         out[n_sources:n] = out[self.ghost_parent[n_sources:n]]
         return out

@@ -1,5 +1,8 @@
 """Neighbour-loop kernels: pass 1 (continuity, strain rate, XSPH) and pass 2 (momentum, wall forces)."""
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING, NamedTuple
 
 import numba
 import numpy as np
@@ -9,11 +12,46 @@ from .formulas import (DIMENSION, SUPPORT, artificial_viscosity, kernel_dwdr, ke
 from .neighbours import row_range, stencil
 from .particles import FLUID, WALL
 
+if TYPE_CHECKING:
+    from .config import Case
+
+
+class KernelConstants(NamedTuple):
+    """The case's constants the force kernels read, as one argument (Numba takes a typed named tuple)."""
+
+    h: float  # smoothing length
+    r0: float  # reach of the wall force (15): the particle spacing
+    alpha: float  # artificial viscosity (12)
+    beta: float
+    strength: float  # D of the wall force (15)
+    n1: int
+    n2: int
+    gx: float  # gravity
+    gy: float
+    diffusion: float  # the density diffusion's 2 delta h c0, 0 without it
+    shifting: bool  # pass 1 sums the particle concentration and its gradient
+    rho0: float  # Tait's equation of state
+    b_eos: float
+    gamma: float
+    viscosity: float  # dynamic viscosity mu of the strain-rate term (11)
+
+    @classmethod
+    def of_case(cls, case: Case, b_eos: float) -> KernelConstants:
+        """A run's constants, built once; b_eos is Tait's B, which the solver computes from the case."""
+        s = case.sph
+        h = case.smoothing_length
+        return cls(h=h, r0=s.spacing, alpha=s.alpha, beta=s.beta, strength=case.repulsion_strength,
+                   n1=s.repulsion_n1, n2=s.repulsion_n2, gx=0.0, gy=-case.fluid.gravity,
+                   diffusion=(2.0 * s.density_diffusion_delta * h * case.sound_speed
+                              if s.density_diffusion != "none" else 0.0),
+                   shifting=s.shifting != "none", rho0=case.fluid.rho0, b_eos=b_eos, gamma=case.fluid.gamma,
+                   viscosity=case.fluid.viscosity)
+
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, order, ncx, ncy, span,
+def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start, order, ncx, ncy, span,
              drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, concentration, density_along_shift, n_neigh,
-             listed, n_listed, diffusion, rho_diffused, shifting):
+             listed, n_listed, rho_diffused):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
     `targets`.
 
@@ -21,12 +59,12 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
     drho_i = -rho_i tr(G), and the strain rate (7), S = G + G^T - (2/3) tr(G) I. The XSPH sum (13)
     sum_j m_j / rho_ij (v_j - v_i) W_ij is returned without its factor eps.
 
-    With `diffusion` = 2 delta h c0 > 0, drho_i gains the density diffusion
+    With `constants.diffusion` = 2 delta h c0 > 0, drho_i gains the density diffusion
     diffusion * sum_j (m_j/rho_j) (f_i - f_j) (dW/dr)_ij / r_ij over water and ghost neighbours j, with f = rho_diffused
     (the density, or its part above the hydrostatic): 2 sum_j V_j (f_i - f_j) x_ij . grad W_ij / r_ij^2 is
     the SPH Laplacian of f, and its pair terms are antisymmetric, so sum_i V_i drho_i is unchanged.
 
-    With `shifting`: the particle concentration C = V_i W(0) + sum_j V_j W_ij
+    With `constants.shifting`: the particle concentration C = V_i W(0) + sum_j V_j W_ij
     (1 inside the water, about 1/2 on a free surface, above 1 where particles crowd) and its gradient
     grad C = sum_j V_j grad_i W_ij, both over water and ghosts, and the density's rate of change along the shift's
     direction -grad C, -grad C . grad rho with grad rho = sum_j V_j (rho_j - rho_i) grad_i W_ij; left untouched
@@ -37,6 +75,10 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
     number; the row's last slot takes every candidate's write once the row is full, so when n_listed[i]
     reaches the row's length the caller widens the table and repeats the pass.
     """
+    h = constants.h
+    r0 = constants.r0
+    diffusion = constants.diffusion
+    shifting = constants.shifting
     norm = kernel_norm(h, DIMENSION)
     reach2 = (SUPPORT * h) ** 2
     r0_2 = r0 * r0
@@ -125,9 +167,12 @@ def pass_one(targets, x, y, vx, vy, rho, m, kind, h, r0, cell_of, cell_start, or
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def particle_factors(n, p, rho, sxx, sxy, syy, b_eos, gamma, mu, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy):
+def particle_factors(constants, n, p, rho, sxx, sxy, syy, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy):
     """Per particle, once, what pass 2 would otherwise recompute for every pair: the sound speed, p / rho^2
     and the viscous stress over density squared, tau = mu S / rho^2."""
+    b_eos = constants.b_eos
+    gamma = constants.gamma
+    mu = constants.viscosity
     for i in numba.prange(n):
         inv_rho2 = 1.0 / (rho[i] * rho[i])
         c_sound[i] = sound_speed(p[i], rho[i], b_eos, gamma)
@@ -138,8 +183,8 @@ def particle_factors(n, p, rho, sxx, sxy, syy, b_eos, gamma, mu, c_sound, p_over
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_two(n_targets, x, y, vx, vy, rho, m, kind, body, h, listed, n_listed, c_sound, p_over_rho2,
-             tau_xx, tau_xy, tau_yy, alpha, beta, r0, strength, n1, n2, gx, gy, body_center, ax, ay, reaction):
+def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_listed, c_sound, p_over_rho2,
+             tau_xx, tau_xy, tau_yy, body_center, ax, ay, reaction):
     """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles,
     over the neighbours pass 1 listed.
 
@@ -149,6 +194,15 @@ def pass_two(n_targets, x, y, vx, vy, rho, m, kind, body, h, listed, n_listed, c
     and virtual particles: the negative of their force on i, times m_i, applied on the wall line.
     `c_sound`, `p_over_rho2` and `tau_*` come from particle_factors.
     """
+    h = constants.h
+    alpha = constants.alpha
+    beta = constants.beta
+    r0 = constants.r0
+    strength = constants.strength
+    n1 = constants.n1
+    n2 = constants.n2
+    gx = constants.gx
+    gy = constants.gy
     norm = kernel_norm(h, DIMENSION)
     n_bodies = reaction.shape[1]
     for i in numba.prange(n_targets):

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from parsph.config import validate
-from parsph.interactions import pass_one
+from parsph.formulas import tait_coefficient
+from parsph.interactions import KernelConstants, pass_one
 from parsph.neighbours import CellGrid
 from parsph.particles import FLUID
 
@@ -120,9 +121,17 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None):
     out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
                                     "concentration", "density_along_shift")}
     listed, n_listed, n_neigh = np.zeros((n, 64), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32)
-    pass_one(np.arange(n), x, y, vx, vy, rho, m, np.full(n, FLUID, np.int8), h, h, grid.cell_of, grid.cell_start,
-             grid.order, grid.ncx, grid.ncy, grid.span, out["drho"], out["sxx"], out["sxy"], out["syy"],
-             out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
-             out["density_along_shift"], n_neigh, listed,
-             n_listed, diffusion, rho if rho_diffused is None else rho_diffused, True)
+    pass_one(kernel_constants(h, diffusion=diffusion, shifting=True), np.arange(n), x, y, vx, vy, rho, m,
+             np.full(n, FLUID, np.int8), grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
+             out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"],
+             out["grad_c_y"], out["concentration"], out["density_along_shift"], n_neigh, listed, n_listed,
+             rho if rho_diffused is None else rho_diffused)
     return out
+
+
+def kernel_constants(h, **replaced):
+    """The constants a run of the tank case at spacing h (so the wall force reaches h) hands the force kernels, with
+    the named ones replaced."""
+    case = tank_case(sph={"spacing": h})
+    b_eos = tait_coefficient(case.fluid.rho0, case.fluid.gravity, case.eos_height, case.fluid.gamma)
+    return KernelConstants.of_case(case, b_eos)._replace(**replaced)

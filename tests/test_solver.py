@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import tank_case
+from helpers import kernel_constants, tank_case
 
 from parsph.geometries import GEOMETRIES
 from parsph.geometries.tank import TANK
@@ -32,15 +32,16 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     grid.build(x, y, 2)
     args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span)
     listed, n_listed = np.zeros((2, 8), np.int32), np.zeros(2, np.int32)
-    pass_one(np.arange(2), x, y, vx, vy, rho, m, kind, h, h, *args, out["drho"], out["sxx"], out["sxy"], out["syy"],
-             out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
-             out["density_along_shift"], n_neigh, listed,
-             n_listed, 0.0, rho, False)
+    # no viscous stress: a receding pair then feels nothing at p = 0
+    constants = kernel_constants(h, strength=10.0, viscosity=0.0)
+    pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, kind, *args, out["drho"], out["sxx"], out["sxy"],
+             out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
+             out["density_along_shift"], n_neigh, listed, n_listed, rho)
     reaction = np.zeros((2, 1, 3))
     factors = [np.zeros(2) for _ in range(5)]
-    particle_factors(2, p, rho, out["sxx"], out["sxy"], out["syy"], 1.0e5, 7.0, 0.0, *factors)
-    pass_two(2, x, y, vx, vy, rho, m, kind, body, h, listed, n_listed, *factors, 0.01, 0.0, h, 10.0, 12, 4,
-             0.0, 0.0, np.zeros((1, 2)), out["ax"], out["ay"], reaction)
+    particle_factors(constants, 2, p, rho, out["sxx"], out["sxy"], out["syy"], *factors)
+    pass_two(constants, 2, x, y, vx, vy, rho, m, kind, body, listed, n_listed, *factors, np.zeros((1, 2)), out["ax"],
+             out["ay"], reaction)
     return out, reaction
 
 
