@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from parsph.particles import FLUID, GHOST
+from parsph.particles import FIELDS, FLUID, GHOST, GHOST_MIRROR_TENSOR, STRAIN_FIELDS
 from parsph.walls import Segment, Walls, copy_from_parents, count_ghosts, fill_ghosts, mirror_strain
 
 
@@ -158,6 +158,13 @@ def test_ghost_strain_tensor_is_mirrored():
     mirror_strain(sxx, sxy, syy, parent, reflection, 1, 2)
     # reflecting across y = 0 flips the shear and keeps the normal components
     assert (sxx[1], sxy[1], syy[1]) == pytest.approx((1.0, -0.7, -2.0))
+
+
+def test_the_field_table_gives_a_ghost_every_field_a_neighbour_reads():
+    # ghosts are neighbours as halo rows are, so each field the halo carries needs a ghost rule (but the id, which
+    # no kernel reads); what it carries after pass 1 is the strain tensor mirror_strain mirrors
+    assert [name for name, f in FIELDS.items() if f.halo and not f.ghost] == ["gid"]
+    assert STRAIN_FIELDS == tuple(name for name, f in FIELDS.items() if f.ghost == GHOST_MIRROR_TENSOR)
 
 
 def test_surface_fitted_virtual_particles_sit_half_a_spacing_inside_the_solid():
