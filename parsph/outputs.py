@@ -112,6 +112,15 @@ class Plugin:
     def resume(self, sim: Simulation, state: dict) -> None:
         self.cadence.resume(state, sim.wall_clock)
 
+    def start_or_resume(self, sim: Simulation, states: dict) -> None:
+        """Resume from this plugin's entry of a checkpoint's `states`, or start if it has none."""
+        # checkpoints before the plugins had names keyed their states by class name
+        state = states.get(self.name, states.get(type(self).__name__))
+        if state is None:
+            self.start(sim)
+        else:
+            self.resume(sim, state)
+
     def after_step(self, sim: Simulation) -> None:
         if self.cadence.due(sim.time, sim.step_count, sim.wall_clock):
             self.write(sim)

@@ -7,17 +7,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numba
-import numpy as np
 
 from . import checkpoint, geometry
 from .checkpoint import RunCounters
 from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch
 from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_pressure
+from .health import BlowUp, blow_up_message, water_extremes
 from .integrator import drift, kick, shift, smooth_velocity
 from .ledger import ParticleLedger
-from .particles import FLUID, WALL
+from .particles import WALL
 from .probes import Probes
 from .walls import Walls
 
@@ -32,33 +31,6 @@ if TYPE_CHECKING:
 SORT_INTERVAL = 10
 # the largest shift of a step, in spacings: shifting mends disorder over many steps, never jumps a particle
 SHIFT_LIMIT = 0.1
-
-
-class BlowUp(RuntimeError):
-    """The run produced a non-finite value or a water speed above the case's bound."""
-
-
-@numba.njit(cache=True)
-def water_extremes(n, kind, vx, vy, rho, ax, ay, rho0):
-    """Largest speed^2, smallest and largest density (rho0 if larger / smaller) and largest acceleration^2
-    of the water among the first n rows, in one pass; a NaN velocity or density makes the speed^2 and the
-    smallest density NaN."""
-    v2_max = 0.0
-    a2_max = 0.0
-    rho_min = rho0
-    rho_max = rho0
-    nan_seen = False
-    for i in range(n):
-        if kind[i] == FLUID:
-            v2 = vx[i] * vx[i] + vy[i] * vy[i]
-            nan_seen = nan_seen or v2 != v2 or rho[i] != rho[i]
-            v2_max = max(v2_max, v2)
-            rho_min = min(rho_min, rho[i])
-            rho_max = max(rho_max, rho[i])
-            a2_max = max(a2_max, ax[i] * ax[i] + ay[i] * ay[i])
-    if nan_seen:
-        return math.nan, math.nan, rho_max, a2_max
-    return v2_max, rho_min, rho_max, a2_max
 
 
 class Simulation:
@@ -217,17 +189,7 @@ class Simulation:
         self.stop_requested = bool(stop > 0.0)
         self.wall_clock = wall
         if any_bad > 0.0:
-            detail = ""
-            if bad:
-                water = P.fluid_mask()
-                speed = np.hypot(P.owned("vx")[water], P.owned("vy")[water])
-                worst = int(np.argmax(np.where(np.isfinite(speed), speed, np.inf)))
-                detail = (f" (rank {self.domain.rank}: particle gid {int(P.owned('gid')[water][worst])} at "
-                          f"x = {P.owned('x')[water][worst]:.4g}, y = {P.owned('y')[water][worst]:.4g} m has speed "
-                          f"{speed[worst]:.4g} m/s, minimum density {rho_min:.4g} kg/m^3)")
-            raise BlowUp(f"the run blew up at step {self.step_count}, t = {self.time:.6g} s: a water speed above "
-                         f"the bound {self.case.max_speed:.4g} m/s ([output] max_speed) or a non-finite value"
-                         f"{detail}")
+            raise BlowUp(blow_up_message(self, bad, rho_min))
 
     def run(self, until: float | None = None) -> str:
         """Step to the case's end time, calling each plugin when its output is due; returns the status.
@@ -243,12 +205,7 @@ class Simulation:
         tolerance = 1e-6 * self.case.time.courant * self.h / self.case.sound_speed
         if not self.plugins_started:
             for plugin in self.plugins:
-                # checkpoints before the plugins had names keyed their states by class name
-                state = self.plugin_states.get(plugin.name, self.plugin_states.get(type(plugin).__name__))
-                if state is None:
-                    plugin.start(self)
-                else:
-                    plugin.resume(self, state)
+                plugin.start_or_resume(self, self.plugin_states)
             self.plugins_started = True
         status = "completed" if end == self.case.time.end_time else "paused"
         try:
