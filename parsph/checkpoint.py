@@ -53,14 +53,17 @@ def save(path, sim, mode, plugin_states):
     with the other fields rather than recomputed.
     """
     attrs = hdf5io.file_attributes(sim, **attributes(sim.domain, sim.counters, sim.ledger), cuts=sim.domain.cuts,
-                                   must_migrate=sim.must_migrate, plugins=json.dumps(plugin_states), hdf5_mode=mode)
+                                   must_migrate=sim.redistribution.must_migrate, plugins=json.dumps(plugin_states),
+                                   hdf5_mode=mode)
     particles = sim.particles
     hdf5io.write_particles(path, sim.domain.comm, mode, {name: particles.owned(name) for name in CHECKPOINT_FIELDS},
                          attrs)
 
 
 @dataclass
-class Restored:
+class RunState:
+    """What a run goes on from on this rank, from a checkpoint (restore) or the case (ownership.initial_state)."""
+
     particles: ParticleSet
     counters: RunCounters
     ledger: ParticleLedger
@@ -89,5 +92,5 @@ def restore(path, domain):
         domain.balance_cuts(particles.owned("x"), particles.owned("kind"))
         must_migrate = True
     first = domain.rank == 0
-    return Restored(particles, record_from(RunCounters, attrs, first), record_from(ParticleLedger, attrs, first),
+    return RunState(particles, record_from(RunCounters, attrs, first), record_from(ParticleLedger, attrs, first),
                     json.loads(attrs["plugins"]), must_migrate)

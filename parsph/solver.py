@@ -9,14 +9,12 @@ from typing import TYPE_CHECKING
 
 
 from . import checkpoint, geometry
-from .checkpoint import RunCounters
 from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch
 from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_pressure
 from .health import BlowUp, blow_up_message, water_extremes
 from .integrator import drift, kick, shift, smooth_velocity
-from .ledger import ParticleLedger
-from .particles import WALL
+from .ownership import Redistribution, initial_state
 from .probes import Probes
 from .walls import Walls
 
@@ -26,9 +24,6 @@ if TYPE_CHECKING:
     from .config import Case
     from .outputs import Plugin
 
-# steps between reorderings of the owned rows by cell: in 10 steps a particle moves a small fraction of a cell,
-# so the neighbour loops kept their speed (benchmark.py) while the reordering's cost fell tenfold
-SORT_INTERVAL = 10
 # the largest shift of a step, in spacings: shifting mends disorder over many steps, never jumps a particle
 SHIFT_LIMIT = 0.1
 
@@ -49,7 +44,6 @@ class Simulation:
         self.b_eos = tait_coefficient(self.rho0, case.fluid.gravity, case.eos_height, self.gamma)
         self.walls = Walls(geo.segments, case.sph.spacing)
         self.geometry_description = geometry.describe(case, self.walls.bodies)
-        self.virtual_limits = self.walls.virtual_particle_limits()
         self.timers = PhaseTimers()
         self.scratch = Scratch()
         self.evaluation = ForceEvaluation(case, self.box, self.walls, geo.surface_height, self.b_eos, self.timers,
@@ -68,23 +62,16 @@ class Simulation:
         self.wall_clock = 0.0
         self.plugins_started = False
         self.restored_from = checkpoint_path
+        state = (initial_state(case, geo, self.walls, self.b_eos, self.domain) if checkpoint_path is None
+                 else checkpoint.restore(checkpoint_path, self.domain))
+        self.particles, self.counters, self.ledger = state.particles, state.counters, state.ledger
+        self.plugin_states = state.plugin_states
+        self.redistribution = Redistribution(case, self.box, self.walls.virtual_particle_limits(), self.ledger,
+                                             self.domain, self.evaluation.grid, self.timers, state.must_migrate)
+        self.walls.move_to(self.time)
         if checkpoint_path is None:
-            self.counters = RunCounters()
-            self.plugin_states = {}
-            self.must_migrate = True
-            everything = geometry.initial_particles(case, geo, self.walls, self.b_eos)
-            self.ledger = ParticleLedger.of_initial_set(everything)
-            x = everything.owned("x")
-            self.domain.balance_cuts(x, everything.owned("kind"))
-            # every rank builds the whole initial set (cheap, deterministic) and keeps its own slab of it
-            everything.keep_owned(self.domain.owner(x) == self.domain.rank)
-            self.particles = everything
+            # a checkpoint holds the accelerations that drive the next step's first kick; a fresh state has none yet
             self.evaluate()
-        else:
-            restored = checkpoint.restore(checkpoint_path, self.domain)
-            self.particles, self.counters, self.ledger = restored.particles, restored.counters, restored.ledger
-            self.plugin_states, self.must_migrate = restored.plugin_states, restored.must_migrate
-            self.walls.move_to(self.time)
 
     @property
     def time(self) -> float:
@@ -101,30 +88,9 @@ class Simulation:
         self.counters.particle_evaluations += n
 
     # ---- the time step ------------------------------------------------------------------------------
-    def update_domain(self) -> None:
-        """Drop water that left the domain box, hand particles to their owners, keep them sorted by cell."""
-        P = self.particles
-        self.ledger.remove_escaped(P, self.box, self.virtual_limits)
-        parallel = self.case.parallel
-        phase = self.timers.phase
-        if parallel.rebalance_interval and self.step_count % parallel.rebalance_interval == 0:
-            with phase("rebalance"):
-                self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
-            self.must_migrate = True
-        with phase("migration"):
-            if self.must_migrate:
-                self.domain.migrate(P)
-                self.must_migrate = False
-            if parallel.check_interval and self.step_count % parallel.check_interval == 0:
-                self.ledger.check(self.domain, P, self.step_count)
-        with phase("sort by cell"):
-            if self.step_count % SORT_INTERVAL == 0:
-                P.permute_owned(self.evaluation.grid.sorted_by_cell(P.x, P.y, P.n_owned, P.kind, WALL))
-        P.n_halo = P.n_ghost = 0
-
     def step(self, dt: float) -> None:
         """Advance by dt with kick-drift-kick (see parsph.integrator)."""
-        self.update_domain()
+        self.redistribution.update_domain(self.particles, self.step_count)
         P = self.particles
         n = P.n_owned
         vx_half, vy_half, rho_half = (self.scratch.get(name, n) for name in ("vx_half", "vy_half", "rho_half"))
@@ -185,7 +151,7 @@ class Simulation:
             float(bad), self.domain.drift_outside(P.owned("x")), float(self.stop_signalled),
             wallclock.perf_counter() - self.wall_started, -self.local_dt_bound(rho_max, a2)])
         self.dt_bound, self.dt_bound_step = -minus_dt, self.step_count
-        self.must_migrate = self.must_migrate or drift > self.domain.drift_allowed
+        self.redistribution.must_migrate = self.redistribution.must_migrate or drift > self.domain.drift_allowed
         self.stop_requested = bool(stop > 0.0)
         self.wall_clock = wall
         if any_bad > 0.0:

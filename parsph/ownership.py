@@ -1,0 +1,74 @@
+"""Which rank owns which particles: each rank's slab of the initial set, then the domain update before each step."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import geometry
+from .checkpoint import RunCounters, RunState
+from .ledger import ParticleLedger
+from .particles import WALL
+
+if TYPE_CHECKING:
+    from .config import Case
+    from .domain import Domain
+    from .evaluation import PhaseTimers
+    from .geometries.base import Box, Geometry
+    from .neighbours import CellGrid
+    from .particles import ParticleSet
+    from .walls import Walls
+
+# steps between reorderings of the owned rows by cell: in 10 steps a particle moves a small fraction of a cell,
+# so the neighbour loops kept their speed (benchmark.py) while the reordering's cost fell tenfold
+SORT_INTERVAL = 10
+
+
+def initial_state(case: Case, geo: Geometry, walls: Walls, b_eos: float, domain: Domain) -> RunState:
+    """The state a run starts from without a checkpoint: this rank's slab of the case's initial particles (the
+    cuts balanced over them), zero counters and the ledger of the whole initial set; migration is due."""
+    everything = geometry.initial_particles(case, geo, walls, b_eos)
+    ledger = ParticleLedger.of_initial_set(everything)
+    x = everything.owned("x")
+    domain.balance_cuts(x, everything.owned("kind"))
+    # every rank builds the whole initial set (cheap, deterministic) and keeps its own slab of it
+    everything.keep_owned(domain.owner(x) == domain.rank)
+    return RunState(everything, RunCounters(), ledger, plugin_states={}, must_migrate=True)
+
+
+class Redistribution:
+    """The domain update before each step: drop the water that left the domain box, re-cut the slabs every
+    `rebalance_interval` steps, hand particles to their owners when due, keep the owned rows sorted by cell."""
+
+    def __init__(self, case: Case, box: Box, virtual_limits: np.ndarray, ledger: ParticleLedger, domain: Domain,
+                 grid: CellGrid, timers: PhaseTimers, must_migrate: bool) -> None:
+        self.rebalance_interval = case.parallel.rebalance_interval
+        self.check_interval = case.parallel.check_interval
+        self.box = box
+        self.virtual_limits = virtual_limits
+        self.ledger = ledger
+        self.domain = domain
+        self.grid = grid
+        self.timers = timers
+        # due after a rebalance, a restore onto another rank count, or when the health check saw particles drift
+        # too far out of their slab
+        self.must_migrate = must_migrate
+
+    def update_domain(self, P: ParticleSet, step: int) -> None:
+        """Make P this rank's owned rows at the start of step `step`, without halo or ghosts."""
+        self.ledger.remove_escaped(P, self.box, self.virtual_limits)
+        phase = self.timers.phase
+        if self.rebalance_interval and step % self.rebalance_interval == 0:
+            with phase("rebalance"):
+                self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
+            self.must_migrate = True
+        with phase("migration"):
+            if self.must_migrate:
+                self.domain.migrate(P)
+                self.must_migrate = False
+            if self.check_interval and step % self.check_interval == 0:
+                self.ledger.check(self.domain, P, step)
+        with phase("sort by cell"):
+            if step % SORT_INTERVAL == 0:
+                P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned, P.kind, WALL))
+        P.n_halo = P.n_ghost = 0
