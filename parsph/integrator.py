@@ -58,7 +58,8 @@ def drift(n, kind, x, y, vx, vy, xsph_x, xsph_y, eps, dt):
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def shift(n, kind, x, y, rho, grad_c_x, grad_c_y, concentration, density_along_shift, length, limit, least):
+def shift(n, kind, x, y, rho, grad_c_x, grad_c_y, concentration, density_along_shift, length, limit, least,
+          convex_corners, corner_reach, corner_least):
     """Fickian particle shifting: water moves by -length grad C (length = coefficient h c0 dt), at most `limit`,
     where its concentration C is at least `least`, and takes the density of where it lands, to first order
     (rho += delta x . grad rho).
@@ -71,9 +72,25 @@ def shift(n, kind, x, y, rho, grad_c_x, grad_c_y, concentration, density_along_s
     Why not below: there the kernel is cut off by air (a free surface, where grad C points into the water
     whatever the order) or the particles stand sparser than their volumes, and a shift down grad C moves water
     outward: it swells, and its continuity-equation density does not see it. A crowded particle has C above 1
-    and is shifted."""
+    and is shifted.
+
+    Why only a crowded particle (C at least `corner_least`) within `corner_reach` of a convex corner (the
+    girder's): there the two faces' mirror images meet on the corner's bisector, and an image comes or goes as
+    its parent crosses the line that maps onto it, so C jumps with the particles' order. Shifted on those
+    jumps, the still water around a submerged girder rang at 15-30 % of the hydrostatic pressure after 0.3 s.
+    A particle stacked on another, which the shift must part, has C of about 1 + W(0) dx^2 = 1.45 at h = dx.
+    """
+    n_corners = convex_corners.shape[0]
+    reach2 = corner_reach * corner_reach
     for i in numba.prange(n):
         if kind[i] == FLUID and concentration[i] >= least:
+            near_corner = False
+            for k in range(n_corners):
+                cx = x[i] - convex_corners[k, 0]
+                cy = y[i] - convex_corners[k, 1]
+                near_corner |= cx * cx + cy * cy < reach2
+            if near_corner and concentration[i] < corner_least:
+                continue
             sx = -length * grad_c_x[i]
             sy = -length * grad_c_y[i]
             size = math.sqrt(sx * sx + sy * sy)

@@ -26,6 +26,11 @@ if TYPE_CHECKING:
 
 # the largest shift of a step, in spacings: shifting mends disorder over many steps, never jumps a particle
 SHIFT_LIMIT = 0.1
+# near a convex corner only a particle this crowded is shifted (see integrator.shift): at 1.2, a neighbour about
+# half a spacing away, the coarse girder kept its shifting's calm forces (Fx noise 38 N/m; 1297 N/m and stacked
+# particles at the girder without any shift near its corners) and the still water round a submerged girder its
+# calm (lift 1.012 of the buoyancy; 1.088 with every shift)
+CORNER_CROWDING = 1.2
 
 
 class Simulation:
@@ -104,7 +109,7 @@ class Simulation:
             if s.shifting == "fickian":
                 shift(n, P.kind, P.x, P.y, rho_half, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift,
                       s.shifting_coefficient * self.h * self.case.sound_speed * dt, SHIFT_LIMIT * s.spacing,
-                      s.shifting_concentration)
+                      s.shifting_concentration, self.walls.convex_corners(), SUPPORT * self.h, CORNER_CROWDING)
             kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
         self.counters.time += dt
         self.walls.move_to(self.time)

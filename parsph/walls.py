@@ -157,6 +157,12 @@ class Walls:
         self._kernel_arrays = (key, arrays)
         return arrays
 
+    def convex_corners(self):
+        """(k, 2) positions now of the convex corners the kernels count (see kernel_arrays), the girder's."""
+        start, corners = self.start, self.kernel_arrays()[6]
+        convex = corners[corners[:, 2] == 1]
+        return np.ascontiguousarray(np.where(convex[:, 3:4] == 1, self.end[convex[:, 0]], start[convex[:, 0]]))
+
     def virtual_particle_limits(self):
         """Height above which each body's virtual particles leave the computation."""
         limits = np.full(len(self.bodies), np.inf)

@@ -21,12 +21,12 @@ def sums(x, y, h_over_dx=1.0, rho=None):
     return pass_one_sums(x, y, np.zeros(n), np.zeros(n), rho, np.full(n, 1000.0 * DX * DX), h_over_dx * DX)
 
 
-def shifted(x, y, out, length, limit=0.1 * DX, rho=None):
+def shifted(x, y, out, length, limit=0.1 * DX, rho=None, convex_corners=np.zeros((0, 2)), corner_least=1.2):
     """Positions, and densities, after one shift."""
     x, y = x.copy(), y.copy()
     rho = np.full(len(x), 1000.0) if rho is None else rho.copy()
     shift(len(x), np.full(len(x), FLUID, np.int8), x, y, rho, out["grad_c_x"], out["grad_c_y"], out["concentration"],
-          out["density_along_shift"], length, limit, LEAST)
+          out["density_along_shift"], length, limit, LEAST, convex_corners, 2.0 * DX, corner_least)
     return x, y, rho
 
 
@@ -84,3 +84,20 @@ def test_a_particle_shifted_down_a_density_gradient_takes_the_density_of_where_i
     assert np.all(moved_y[inside] < y[inside])
     # to the kernel gradient's discretisation error on a lattice at h = dx, 1.3 %
     assert np.allclose((moved_rho - rho)[inside], slope * (moved_y - y)[inside], rtol=0.02, atol=0)
+
+
+def test_near_a_convex_corner_only_a_crowded_particle_is_shifted():
+    x, y = lattice()
+    nudged, stacked, far = 5 * 20 + 5, 10 * 20 + 10, 14 * 20 + 14
+    x[nudged] += 0.3 * DX  # crowded a little (C about 1.1): the order the corner's images jump by
+    x[stacked + 1] = x[stacked] + 0.05 * DX  # a neighbour stacked on it (C about 1.45)
+    x[far] += 0.3 * DX
+    out = sums(x, y)
+    corners = np.array([[x[nudged], y[nudged] + DX], [x[stacked], y[stacked] - DX]])
+    assert 1.05 < out["concentration"][nudged] < 1.2 < out["concentration"][stacked]
+    moved_x, _, _ = shifted(x, y, out, length=0.01 * DX * DX, convex_corners=corners)
+    assert moved_x[nudged] == x[nudged]
+    assert moved_x[stacked] != x[stacked] and moved_x[far] != x[far]
+    # without corners the nudged particle is shifted like any other
+    free_x, _, _ = shifted(x, y, out, length=0.01 * DX * DX)
+    assert free_x[nudged] != x[nudged]
