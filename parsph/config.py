@@ -45,8 +45,8 @@ SCHEMA = {
             "spread studies", non_negative=True),
         Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
         Key("scheme", str, "paper", "", "'paper': the paper's method, every key below at its default; 'modern': "
-            "density_diffusion = 'fourtakas' and wall_layout = 'surface_fitted' unless the case sets them (README, "
-            "Schemes)", choices=("paper", "modern")),
+            "density_diffusion = 'fourtakas', wall_layout = 'surface_fitted' and shifting = 'fickian' unless the case "
+            "sets them (README, Schemes)", choices=("paper", "modern")),
         Key("density_diffusion", str, "none", "", "a diffusion term in the continuity equation (5), delta h c0 "
             "times a Laplacian of the density over the water neighbours: 'none', the paper's; 'molteni' (Molteni & "
             "Colagrossi 2009); 'fourtakas', the same with each particle's hydrostatic density below the initial "
@@ -314,22 +314,23 @@ def _resolve_gauges(tables, source):
 
 
 # what [sph] scheme sets, for the keys a case leaves out
-SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted"}}
+SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted",
+                                   "shifting": "fickian"}}
 
 
 def validate(raw, source="<case>"):
     """Validate a case as nested dicts (as read from TOML) and resolve its defaults."""
     sph = raw.get("sph")
+    if isinstance(sph, dict) and sph.get("scheme") in SCHEMES:
+        sph = {**SCHEMES[sph["scheme"]], **sph}
+        raw = {**raw, "sph": sph}
     if isinstance(sph, dict) and "shifting_surface" in sph:
         # a threshold on the divergence of position, replaced by shifting_concentration the day it came: inert
         # without shifting, so the checkpoints of that code restart
         if sph.get("shifting", "none") != "none":
             raise CaseError(f"{source}: [sph] shifting_surface was replaced by shifting_concentration, a threshold on "
                             "the particle concentration (README, Schemes): remove it")
-        sph = {key: value for key, value in sph.items() if key != "shifting_surface"}
-        raw = {**raw, "sph": sph}
-    if isinstance(sph, dict) and sph.get("scheme") in SCHEMES:
-        raw = {**raw, "sph": {**SCHEMES[sph["scheme"]], **sph}}
+        raw = {**raw, "sph": {key: value for key, value in sph.items() if key != "shifting_surface"}}
     for section in raw:
         if section not in SCHEMA and section not in ("geometry", "gauges"):
             raise CaseError(f"{source}: unknown section [{section}]; known: geometry, {', '.join(SCHEMA)}, gauges")

@@ -215,3 +215,5 @@ def test_the_retired_shifting_surface_is_dropped_without_shifting_and_refused_wi
     assert tank_case(sph={"spacing": 0.005, "shifting_surface": 1.5}).sph.shifting_concentration == 0.98
     with pytest.raises(CaseError, match="shifting_surface was replaced by shifting_concentration"):
         tank_case(sph={"spacing": 0.005, "shifting": "fickian", "shifting_surface": 1.5})
+    with pytest.raises(CaseError, match="shifting_surface was replaced by shifting_concentration"):
+        tank_case(sph={"spacing": 0.005, "scheme": "modern", "shifting_surface": 1.5})  # the modern scheme shifts
