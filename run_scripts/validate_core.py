@@ -4,7 +4,7 @@ Buchner's dam-break wall pressure.
 Runs each case through the Python API, prints the error figures and writes validation_*.png into `--out`.
 Usage: python run_scripts/validate_core.py [--out DIR] [--columns 20 40 80] [--xsph velocity|position]
                                            [--checks hydrostatic buoyancy martin_moyce buchner]
-                                           [--schemes paper modern]
+                                           [--schemes paper modern] [--set SECTION.KEY=VALUE ...]
 (`--xsph` sets [sph] xsph for every case: the paper's velocity smoothing, the default, or Monaghan's form. Every
 check runs each of `--schemes` side by side: "paper" with the wall layouts named in each check, "modern" with
 its own, surface-fitted walls and Fourtakas density diffusion.)
@@ -21,7 +21,7 @@ from mpi4py import MPI
 
 from parsph.config import load_case
 from parsph.gauges import Gauges
-from parsph.outputs import Plugin
+from parsph.outputs import Cadence, Plugin
 from parsph.solver import Simulation
 
 matplotlib.use("Agg")
@@ -45,29 +45,44 @@ class FrontRecorder(Plugin):
         self.rows.append((sim.time, sim.probes.global_diagnostics()["front_x"]))
 
 
-def scheme_settings(scheme, layout):
-    """The overrides that select a scheme, and the paper scheme's wall layout (the modern scheme brings its own)."""
-    return [f'sph.scheme="{scheme}"'] + ([f'sph.wall_layout="{layout}"'] if scheme == "paper" else [])
+class FloorLoad(Plugin):
+    """The floor's load over the water's weight at every step from `since` on: a still tank's pressure rings
+    about its mean, and one instant's load reads the ringing as well as the mean."""
+
+    def __init__(self, since):
+        super().__init__(cadence=Cadence(steps=1))
+        self.since = since
+        self.samples = []
+
+    def write(self, sim):
+        if sim.time >= self.since:
+            weight = sim.probes.global_diagnostics()["mass"] * G
+            self.samples.append(-sim.probes.body_forces()[0][1] / weight)
 
 
-def hydrostatic(scheme, layout, spacing, xsph):
-    case = load_case(HERE / "hydrostatic_tank.toml", scheme_settings(scheme, layout) + [
+def scheme_settings(scheme, layout, overrides=()):
+    """The overrides that select a scheme, and the paper scheme's wall layout (the modern scheme brings its own),
+    then the user's `overrides` (--set)."""
+    return [f'sph.scheme="{scheme}"'] + ([f'sph.wall_layout="{layout}"'] if scheme == "paper" else []) + list(overrides)
+
+
+def hydrostatic(scheme, layout, spacing, xsph, overrides=()):
+    case = load_case(HERE / "hydrostatic_tank.toml", scheme_settings(scheme, layout, overrides) + [
         f"sph.spacing={spacing}", f'sph.xsph="{xsph}"', "output.progress=false"])
     layout = case.sph.wall_layout
-    sim = Simulation(case, MPI.COMM_SELF)
+    floor = FloorLoad(since=case.time.end_time - 0.1)
+    sim = Simulation(case, MPI.COMM_SELF, [floor])
     sim.run()
     surface = case.geometry.water_height + (0.5 * spacing if layout == "paper" else 0.0)
     y = np.linspace(2 * spacing, surface - 2 * spacing, 40)
     p = sim.probes.interpolate(np.full_like(y, 0.5 * case.geometry.length), y, ["p"])[:, 0]
     exact = case.fluid.rho0 * G * (surface - y)
-    fy = sim.probes.body_forces()[0][1]
-    weight = sim.probes.global_diagnostics()["mass"] * G
-    return y, p, exact, -fy / weight
+    return y, p, exact, np.array(floor.samples)
 
 
-def buoyancy(scheme, layout, water_height, xsph):
+def buoyancy(scheme, layout, water_height, xsph, overrides=()):
     """Mean (Fx, Fy) over 0.4-0.6 s on a 0.10 x 0.03 m girder, underside 0.05 m up, in still water, dx = 5 mm."""
-    case = load_case(HERE / "hydrostatic_tank.toml", scheme_settings(scheme, layout) + [
+    case = load_case(HERE / "hydrostatic_tank.toml", scheme_settings(scheme, layout, overrides) + [
         "geometry.length=0.3", "geometry.wall_height=0.2", "geometry.water_length=0.3",
         f"geometry.water_height={water_height}", "geometry.girder=true", "geometry.girder_x=0.1",
         "geometry.girder_width=0.1", "geometry.girder_depth=0.03", "geometry.girder_bottom=0.05",
@@ -83,8 +98,8 @@ def buoyancy(scheme, layout, water_height, xsph):
     return np.mean(samples, axis=0)
 
 
-def dam_break(columns, h_over_dx, scheme, layout, xsph):
-    case = load_case(HERE / "dam_break_martin_moyce.toml", scheme_settings(scheme, layout) + [
+def dam_break(columns, h_over_dx, scheme, layout, xsph, overrides=()):
+    case = load_case(HERE / "dam_break_martin_moyce.toml", scheme_settings(scheme, layout, overrides) + [
         f"sph.spacing={A / columns}", f"sph.h_over_dx={h_over_dx}", f'sph.xsph="{xsph}"', "output.progress=false"])
     recorder = FrontRecorder(0.001)
     Simulation(case, MPI.COMM_SELF, [recorder]).run()
@@ -125,10 +140,14 @@ def main():
     checks = ("hydrostatic", "buoyancy", "martin_moyce", "buchner")
     parser.add_argument("--checks", nargs="+", default=list(checks), choices=checks)
     parser.add_argument("--schemes", nargs="+", default=["paper", "modern"], choices=("paper", "modern"))
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="override a value of every case (repeatable), e.g. --set 'sph.shifting=\"fickian\"'")
     parser.add_argument("--buchner-spacing", type=float, default=0.005, help="spacing of Buchner's dam break [m]")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.set:
+        print("every case with", " ".join(args.set))
     if "buchner" in args.checks:
         validate_buchner(args, out)
     if "hydrostatic" in args.checks:
@@ -162,7 +181,7 @@ def validate_buchner(args, out):
         ax.plot(t_ref, p_ref, "ko", ms=3, label="Buchner (2002)")
     axes = axes[: len(args.schemes)]
     for ax, scheme in zip(axes, args.schemes):
-        t, p = buchner(scheme, args.buchner_spacing, args.xsph)
+        t, p = buchner(scheme, args.buchner_spacing, args.xsph, args.set)
         smoothed = centred_average(t, p, window)
         impact, peak, plateau, noise = pressure_measures(t, p, smoothed)
         print(f"  scheme {scheme:6s}: impact T = {impact:.3f} ({100 * (impact / impact_ref - 1):+.1f} %), first peak "
@@ -188,12 +207,13 @@ def validate_hydrostatic(args, out):
             "modern": ((None, 0.005), (None, 0.0025))}
     for scheme in args.schemes:
         for layout, spacing in runs[scheme]:
-            y, p, exact, load = hydrostatic(scheme, layout, spacing, args.xsph)
+            y, p, exact, loads = hydrostatic(scheme, layout, spacing, args.xsph, args.set)
             error = np.abs(p / exact - 1)
             mid = np.argmin(np.abs(y - 0.5 * y.max()))
             name = f"{scheme}, {layout or 'surface_fitted'}"
             print(f"  {name:22s} dx {spacing:.4f}: pressure error mid-depth {100 * error[mid]:.2f} %, "
-                  f"near bed {100 * error[0]:.2f} %, max {100 * error.max():.2f} %; floor load / weight {load:.4f}")
+                  f"near bed {100 * error[0]:.2f} %, max {100 * error.max():.2f} %; floor load / weight "
+                  f"{loads[-1]:.4f}, over the last 0.1 s {loads.mean():.4f} (std {loads.std():.4f})")
             ax.plot(p, y, label=f"{name}, dx = {spacing * 1e3:g} mm")
     ax.plot(exact, y, "k--", label=r"$\rho g (H - y)$")
     ax.set_xlabel("pressure [Pa]")
@@ -209,7 +229,7 @@ def validate_buoyancy(args):
     for scheme in args.schemes:
         for layout in runs[scheme]:
             for water_height, submerged in ((0.15, 0.03), (0.065, 0.015)):
-                fx, fy = buoyancy(scheme, layout, water_height, args.xsph)
+                fx, fy = buoyancy(scheme, layout, water_height, args.xsph, args.set)
                 weight = 1000.0 * G * 0.10 * submerged
                 print(f"  {scheme + ', ' + (layout or 'surface_fitted'):22s} water {water_height} m: lift / buoyancy "
                       f"{fy / weight:.3f}, drag / buoyancy {fx / weight:+.4f}")
@@ -228,7 +248,7 @@ def validate_martin_moyce(args, out):
     for scheme in args.schemes:
         previous = None
         for columns in args.columns:
-            t, z = dam_break(columns, args.h_over_dx, scheme, args.layout, args.xsph)
+            t, z = dam_break(columns, args.h_over_dx, scheme, args.layout, args.xsph, args.set)
             error = np.interp(t_ref[window], t, z) / z_ref[window] - 1
             line = (f"  {scheme:6s} a/dx = {columns:3d}: front error over 1 <= T <= 3: max "
                     f"{100 * np.max(np.abs(error)):.1f} %, mean {100 * np.mean(error):+.1f} %")
