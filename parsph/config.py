@@ -1,8 +1,11 @@
 """The case file: a TOML schema with units and defaults, parsed into frozen, validated section objects."""
 import dataclasses
+import functools
 import math
+import operator
 import re
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
 
 from .geometries import GEOMETRIES, geometry_type
@@ -157,7 +160,9 @@ GAUGES = {
 
 
 def _section_class(section, keys):
-    fields = [(name, object, dataclasses.field(default=None)) for name in keys]
+    """A frozen dataclass with one field per key, annotated with the key's type (a tuple of types: their union)."""
+    fields = [(name, key.kind if isinstance(key.kind, type) else functools.reduce(operator.or_, key.kind),
+               dataclasses.field(default=None)) for name, key in keys.items()]
     return dataclasses.make_dataclass(section.capitalize(), fields, frozen=True)
 
 
@@ -180,45 +185,45 @@ class Case:
     output: object
     gauges: tuple = ()  # one resolved [[gauges]] table each, in the case file's order
 
-    def as_dict(self):
+    def as_dict(self) -> dict:
         sections = {s: dataclasses.asdict(getattr(self, s)) for s in ("case", "geometry", *list(SCHEMA)[1:])}
         return {**sections, "gauges": [dataclasses.asdict(g) for g in self.gauges]}
 
     @property
-    def eos_height(self):
+    def eos_height(self) -> float:
         return self.fluid.eos_height or self.geometry.water_height
 
     @property
-    def smoothing_length(self):
+    def smoothing_length(self) -> float:
         return self.sph.h_over_dx * self.sph.spacing
 
     @property
-    def water_gap(self):
+    def water_gap(self) -> float:
         """Distance from a wall surface to the nearest water particle at the start."""
         return self.sph.spacing if self.sph.wall_layout == "paper" else 0.5 * self.sph.spacing
 
     @property
-    def virtual_inset(self):
+    def virtual_inset(self) -> float:
         """Depth of the virtual particles inside the solid, below its surface (the ghosts' mirror line)."""
         return self.sph.spacing - self.water_gap
 
     @property
-    def repulsion_strength(self):
+    def repulsion_strength(self) -> float:
         return self.sph.repulsion_strength or 5.0 * self.fluid.gravity * self.eos_height
 
     @property
-    def sound_speed(self):
+    def sound_speed(self) -> float:
         return math.sqrt(200.0 * self.fluid.gravity * self.eos_height)
 
     @property
-    def max_speed(self):
+    def max_speed(self) -> float:
         return self.output.max_speed or self.sound_speed
 
     @property
-    def fixed_dt(self):
+    def fixed_dt(self) -> float | None:
         return None if self.time.dt == "adaptive" else float(self.time.dt)
 
-    def xsph_eps_applied(self, dt):
+    def xsph_eps_applied(self, dt: float) -> float:
         """The eps that multiplies the XSPH sum in a step of length dt (xsph_rule)."""
         s = self.sph
         # Monaghan's form moves a particle by eps times a velocity whatever the step: nothing to scale
@@ -242,7 +247,7 @@ def parse_override(text):
     return section, key, value
 
 
-def load_case(path, overrides=()):
+def load_case(path: str | Path, overrides: Sequence[str] = ()) -> Case:
     """Read and validate a case file; `overrides` are 'section.key=value' strings applied on top."""
     path = Path(path)
     try:
@@ -318,7 +323,7 @@ SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layou
                                    "shifting": "fickian"}}
 
 
-def validate(raw, source="<case>"):
+def validate(raw: dict, source: str = "<case>") -> Case:
     """Validate a case as nested dicts (as read from TOML) and resolve its defaults."""
     sph = raw.get("sph")
     if isinstance(sph, dict) and sph.get("scheme") in SCHEMES:

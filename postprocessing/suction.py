@@ -1,6 +1,7 @@
 """The lift on the girder and the pressure along its underside, runs side by side: does the lift turn to suction?
 
 Usage: python postprocessing/suction.py RUN_DIR [RUN_DIR ...] --out PNG [--array underside] [--after 0.3]
+                                       [--labels NAME ...]
 
 For each run, from forces.csv and gauges.csv (the girder cases' `pressure_array` named --array, probes half a
 spacing below the underside): the lift Fy raw and as its 0.1 s centred average (top panel), and beneath it the
@@ -94,9 +95,12 @@ def main(argv=None):
     parser.add_argument("--out", required=True)
     parser.add_argument("--array", default="underside", help="name of the pressure_array gauge")
     parser.add_argument("--after", type=float, default=0.3, help="s after impact in which the lift minimum is read")
+    parser.add_argument("--labels", nargs="+", help="the runs' names in the legend, one each (default: from run.json)")
     args = parser.parse_args(argv)
+    if args.labels and len(args.labels) != len(args.runs):
+        parser.error(f"--labels names {len(args.labels)} runs, {len(args.runs)} are given")
     rows = [summarise(r, args.array, args.after) for r in args.runs]
-    print(plot(rows, [label_of(r) for r in args.runs], args.out))
+    print(plot(rows, args.labels or [label_of(r) for r in args.runs], args.out))
     for row in rows:
         if row["impact_s"] is None:
             print(f"{row['run']}: no bore arrival")

@@ -8,6 +8,7 @@ from parsph.particles import FLUID
 
 DX = 0.01
 LEAST = 0.98  # the default [sph] shifting_concentration
+NO_CORNERS = np.zeros((0, 2))
 
 
 def lattice(side=20):
@@ -21,7 +22,7 @@ def sums(x, y, h_over_dx=1.0, rho=None):
     return pass_one_sums(x, y, np.zeros(n), np.zeros(n), rho, np.full(n, 1000.0 * DX * DX), h_over_dx * DX)
 
 
-def shifted(x, y, out, length, limit=0.1 * DX, rho=None, convex_corners=np.zeros((0, 2)), corner_least=1.2):
+def shifted(x, y, out, length, limit=0.1 * DX, rho=None, convex_corners=NO_CORNERS, corner_least=1.2):
     """Positions, and densities, after one shift."""
     x, y = x.copy(), y.copy()
     rho = np.full(len(x), 1000.0) if rho is None else rho.copy()
