@@ -29,7 +29,7 @@ SHIFT_LIMIT = 0.1
 # near a convex corner only a particle this crowded is shifted (see integrator.shift): at 1.2, a neighbour about
 # half a spacing away, the coarse girder kept its shifting's calm forces (Fx noise 38 N/m; 1297 N/m and stacked
 # particles at the girder without any shift near its corners) and the still water round a submerged girder its
-# calm (lift 1.012 of the buoyancy; 1.088 with every shift)
+# calm (lift 1.017 of the buoyancy over 0.4-0.6 s; 1.088 with every shift)
 CORNER_CROWDING = 1.2
 
 
