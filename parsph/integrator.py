@@ -77,7 +77,7 @@ def shift(n, kind, x, y, rho, grad_c_x, grad_c_y, concentration, density_along_s
     Why only a crowded particle (C at least `corner_least`) within `corner_reach` of a convex corner (the
     girder's): there the two faces' mirror images meet on the corner's bisector, and an image comes or goes as
     its parent crosses the line that maps onto it, so C jumps with the particles' order. Shifted on those
-    jumps, the still water around a submerged girder rang at 15-30 % of the hydrostatic pressure after 0.3 s.
+    jumps, the still water round a submerged girder rang at 14-31 % of the hydrostatic pressure over 0.3-0.6 s.
     A particle stacked on another, which the shift must part, has C of about 1 + W(0) dx^2 = 1.45 at h = dx.
     """
     n_corners = convex_corners.shape[0]
