@@ -295,6 +295,9 @@ def main():
                         help="override a value of the case (repeatable): the dam break's or --case's")
     parser.add_argument("--json", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if (args.case or args.checkpoint) and args.ranks:
+        parser.error("--ranks is the dam break's scaling mode; time a case on N ranks with "
+                     "mpiexec -n N python run_scripts/benchmark.py --case CASE")
     if args.case or args.checkpoint:
         result = measure_case(args)
         if MPI.COMM_WORLD.Get_rank() == 0:
