@@ -7,7 +7,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-
 from . import checkpoint, geometry
 from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch

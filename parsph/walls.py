@@ -58,7 +58,7 @@ class Walls:
         self.body_centres = self._body_centres()
         self.time = 0.0
         self.moving = bool(np.any(self.velocity != 0.0))
-        self._kernel_arrays = (None, None)
+        self._kernel_arrays = (None, None, None)
 
     @property
     def start(self):
@@ -146,22 +146,24 @@ class Walls:
         active = self.active()
         extent = np.stack([np.zeros(len(self.segments)), self.length], axis=1)
         extent[~active] = (1.0, -1.0)
-        keep = []
+        keep, convex_points = [], []
         for a, b, convex, a_end, b_end in self.corners:
             pa = end[a] if a_end else start[a]
             pb = end[b] if b_end else start[b]
             if active[a] and active[b] and np.all(np.abs(pa - pb) < 1e-9 * max(1.0, float(np.abs(pa).max()))):
                 keep.append((a, b, convex, a_end, b_end))
+                if convex:
+                    convex_points.append(pa)
         arrays = (np.ascontiguousarray(start), self.tangent, self.normal, extent, self.velocity, self.body,
                   np.array(keep, np.int64).reshape(-1, 5))
-        self._kernel_arrays = (key, arrays)
+        self._kernel_arrays = (key, arrays, np.array(convex_points, float).reshape(-1, 2))
         return arrays
 
     def convex_corners(self):
-        """(k, 2) positions now of the convex corners the kernels count (see kernel_arrays), the girder's."""
-        start, corners = self.start, self.kernel_arrays()[6]
-        convex = corners[corners[:, 2] == 1]
-        return np.ascontiguousarray(np.where(convex[:, 3:4] == 1, self.end[convex[:, 0]], start[convex[:, 0]]))
+        """(k, 2) positions now of the convex corners the kernels count (see kernel_arrays), the girder's; built
+        with them, so a step that shifts does not rebuild them."""
+        self.kernel_arrays()
+        return self._kernel_arrays[2]
 
     def virtual_particle_limits(self):
         """Height above which each body's virtual particles leave the computation."""

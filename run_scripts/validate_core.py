@@ -7,7 +7,7 @@ Usage: python run_scripts/validate_core.py [--out DIR] [--columns 20 40 80] [--x
                                            [--schemes paper modern] [--set SECTION.KEY=VALUE ...]
 (`--xsph` sets [sph] xsph for every case: the paper's velocity smoothing, the default, or Monaghan's form. Every
 check runs each of `--schemes` side by side: "paper" with the wall layouts named in each check, "modern" with
-its own, surface-fitted walls and Fourtakas density diffusion.)
+its own, surface-fitted walls, Fourtakas density diffusion and particle shifting.)
 """
 import argparse
 import math
@@ -53,11 +53,13 @@ class FloorLoad(Plugin):
         super().__init__(cadence=Cadence(steps=1))
         self.since = since
         self.samples = []
+        self.weight = None  # the closed tank's water, weighed once
 
     def write(self, sim):
         if sim.time >= self.since:
-            weight = sim.probes.global_diagnostics()["mass"] * G
-            self.samples.append(-sim.probes.body_forces()[0][1] / weight)
+            if self.weight is None:
+                self.weight = sim.probes.global_diagnostics()["mass"] * G
+            self.samples.append(-sim.probes.body_forces()[0][1] / self.weight)
 
 
 def scheme_settings(scheme, layout, overrides=()):
