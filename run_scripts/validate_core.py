@@ -62,6 +62,32 @@ class FloorLoad(Plugin):
             self.samples.append(-sim.probes.body_forces()[0][1] / self.weight)
 
 
+class ColumnPressure(Plugin):
+    """A still tank's pressure at `heights` on its centre line every 5 ms from `since` on, beside the weight of the
+    water above each height per unit length (each water particle a square of its own volume, m / rho): a
+    pressure that rings reads its ringing at one instant, and the water's weight is what the pressure must
+    carry wherever the particles stand."""
+
+    def __init__(self, heights, since):
+        super().__init__(interval=0.005)
+        self.heights = np.asarray(heights, float)
+        self.since = since
+        self.pressure, self.weight_above = [], []
+
+    def write(self, sim):
+        if sim.time < self.since - 1e-9:
+            return
+        P = sim.particles
+        water = P.fluid_mask()
+        y, m, rho = P.owned("y")[water], P.owned("m")[water], P.owned("rho")[water]
+        side = np.sqrt(m / rho)
+        part_above = np.clip((y[None, :] + 0.5 * side - self.heights[:, None]) / side, 0.0, 1.0)
+        length = sim.case.geometry.length
+        self.weight_above.append(sim.domain.sum(G * (part_above * m).sum(axis=1) / length))
+        centre = np.full_like(self.heights, 0.5 * length)
+        self.pressure.append(sim.probes.interpolate(centre, self.heights, ["p"])[:, 0])
+
+
 def scheme_settings(scheme, layout, overrides=()):
     """The overrides that select a scheme, and the paper scheme's wall layout (the modern scheme brings its own),
     then the user's `overrides` (--set)."""
@@ -69,17 +95,23 @@ def scheme_settings(scheme, layout, overrides=()):
 
 
 def hydrostatic(scheme, layout, spacing, xsph, overrides=()):
+    """The still tank after 0.5 s: heights, the pressure at 0.5 s and its mean and standard deviation over the last
+    0.1 s, the weight of the water above over that time, rho0 g (H - y), and the floor's load over the weight."""
     case = load_case(HERE / "hydrostatic_tank.toml", scheme_settings(scheme, layout, overrides) + [
         f"sph.spacing={spacing}", f'sph.xsph="{xsph}"', "output.progress=false"])
     layout = case.sph.wall_layout
-    floor = FloorLoad(since=case.time.end_time - 0.1)
-    sim = Simulation(case, MPI.COMM_SELF, [floor])
-    sim.run()
+    since = case.time.end_time - 0.1
     surface = case.geometry.water_height + (0.5 * spacing if layout == "paper" else 0.0)
     y = np.linspace(2 * spacing, surface - 2 * spacing, 40)
+    floor = FloorLoad(since=since)
+    column = ColumnPressure(y, since=since)
+    sim = Simulation(case, MPI.COMM_SELF, [floor, column])
+    sim.run()
     p = sim.probes.interpolate(np.full_like(y, 0.5 * case.geometry.length), y, ["p"])[:, 0]
+    history = np.array(column.pressure)
     exact = case.fluid.rho0 * G * (surface - y)
-    return y, p, exact, np.array(floor.samples)
+    return (y, p, history.mean(axis=0), history.std(axis=0), np.mean(column.weight_above, axis=0), exact,
+            np.array(floor.samples))
 
 
 def buoyancy(scheme, layout, water_height, xsph, overrides=()):
@@ -209,13 +241,16 @@ def validate_hydrostatic(args, out):
             "modern": ((None, 0.005), (None, 0.0025))}
     for scheme in args.schemes:
         for layout, spacing in runs[scheme]:
-            y, p, exact, loads = hydrostatic(scheme, layout, spacing, args.xsph, args.set)
-            error = np.abs(p / exact - 1)
-            mid = np.argmin(np.abs(y - 0.5 * y.max()))
+            y, p, mean, std, weight_above, exact, loads = hydrostatic(scheme, layout, spacing, args.xsph, args.set)
             name = f"{scheme}, {layout or 'surface_fitted'}"
-            print(f"  {name:22s} dx {spacing:.4f}: pressure error mid-depth {100 * error[mid]:.2f} %, "
-                  f"near bed {100 * error[0]:.2f} %, max {100 * error.max():.2f} %; floor load / weight "
-                  f"{loads[-1]:.4f}, over the last 0.1 s {loads.mean():.4f} (std {loads.std():.4f})")
+            for label, k in (("mid-depth", np.argmin(np.abs(y - 0.5 * y.max()))), ("near bed", 0)):
+                print(f"  {name:22s} dx {spacing:.4f} {label:9s}: pressure error at 0.5 s "
+                      f"{100 * (p[k] / exact[k] - 1):+.2f} %, mean over the last 0.1 s "
+                      f"{100 * (mean[k] / exact[k] - 1):+.2f} % (std {100 * std[k] / exact[k]:.2f} %), mean against "
+                      f"the weight of the water above {100 * (mean[k] / weight_above[k] - 1):+.2f} %")
+            print(f"  {name:22s} dx {spacing:.4f}: largest error at 0.5 s {100 * np.abs(p / exact - 1).max():.2f} %; "
+                  f"floor load / weight {loads[-1]:.4f}, over the last 0.1 s {loads.mean():.4f} "
+                  f"(std {loads.std():.4f})")
             ax.plot(p, y, label=f"{name}, dx = {spacing * 1e3:g} mm")
     ax.plot(exact, y, "k--", label=r"$\rho g (H - y)$")
     ax.set_xlabel("pressure [Pa]")
