@@ -63,13 +63,13 @@ class FloorLoad(Plugin):
 
 
 class ColumnPressure(Plugin):
-    """A still tank's pressure at `heights` on its centre line every 5 ms from `since` on, beside the weight of the
-    water above each height per unit length (each water particle a square of its own volume, m / rho): a
-    pressure that rings reads its ringing at one instant, and the water's weight is what the pressure must
-    carry wherever the particles stand."""
+    """A still tank's pressure at `heights` on its centre line every 10 steps from `since` on (by steps, so the
+    time step is not cut to land on output times), beside the weight of the water above each height per unit
+    length (each water particle a square of its own volume, m / rho): a pressure that rings reads its ringing at
+    one instant, and the water's weight is what the pressure must carry wherever the particles stand."""
 
     def __init__(self, heights, since):
-        super().__init__(interval=0.005)
+        super().__init__(cadence=Cadence(steps=10))
         self.heights = np.asarray(heights, float)
         self.since = since
         self.pressure, self.weight_above = [], []
