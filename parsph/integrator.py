@@ -84,13 +84,14 @@ def shift(n, kind, x, y, rho, grad_c_x, grad_c_y, concentration, density_along_s
     reach2 = corner_reach * corner_reach
     for i in numba.prange(n):
         if kind[i] == FLUID and concentration[i] >= least:
-            near_corner = False
-            for k in range(n_corners):
-                cx = x[i] - convex_corners[k, 0]
-                cy = y[i] - convex_corners[k, 1]
-                near_corner |= cx * cx + cy * cy < reach2
-            if near_corner and concentration[i] < corner_least:
-                continue
+            if concentration[i] < corner_least:
+                near_corner = False
+                for k in range(n_corners):
+                    cx = x[i] - convex_corners[k, 0]
+                    cy = y[i] - convex_corners[k, 1]
+                    near_corner |= cx * cx + cy * cy < reach2
+                if near_corner:
+                    continue
             sx = -length * grad_c_x[i]
             sy = -length * grad_c_y[i]
             size = math.sqrt(sx * sx + sy * sy)
