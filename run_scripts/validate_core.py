@@ -62,6 +62,12 @@ class FloorLoad(Plugin):
             self.samples.append(-sim.probes.body_forces()[0][1] / self.weight)
 
 
+def centre_pressure(sim, heights):
+    """The tank's pressure at `heights` on its centre line."""
+    centre = np.full_like(heights, 0.5 * sim.case.geometry.length)
+    return sim.probes.interpolate(centre, heights, ["p"])[:, 0]
+
+
 class ColumnPressure(Plugin):
     """A still tank's pressure at `heights` on its centre line every 10 steps from `since` on (by steps, so the
     time step is not cut to land on output times), beside the weight of the water above each height per unit
@@ -75,7 +81,7 @@ class ColumnPressure(Plugin):
         self.pressure, self.weight_above = [], []
 
     def write(self, sim):
-        if sim.time < self.since - 1e-9:
+        if sim.time < self.since:
             return
         P = sim.particles
         water = P.fluid_mask()
@@ -84,8 +90,7 @@ class ColumnPressure(Plugin):
         part_above = np.clip((y[None, :] + 0.5 * side - self.heights[:, None]) / side, 0.0, 1.0)
         length = sim.case.geometry.length
         self.weight_above.append(sim.domain.sum(G * (part_above * m).sum(axis=1) / length))
-        centre = np.full_like(self.heights, 0.5 * length)
-        self.pressure.append(sim.probes.interpolate(centre, self.heights, ["p"])[:, 0])
+        self.pressure.append(centre_pressure(sim, self.heights))
 
 
 def scheme_settings(scheme, layout, overrides=()):
@@ -107,7 +112,7 @@ def hydrostatic(scheme, layout, spacing, xsph, overrides=()):
     column = ColumnPressure(y, since=since)
     sim = Simulation(case, MPI.COMM_SELF, [floor, column])
     sim.run()
-    p = sim.probes.interpolate(np.full_like(y, 0.5 * case.geometry.length), y, ["p"])[:, 0]
+    p = centre_pressure(sim, y)
     history = np.array(column.pressure)
     exact = case.fluid.rho0 * G * (surface - y)
     return (y, p, history.mean(axis=0), history.std(axis=0), np.mean(column.weight_above, axis=0), exact,
