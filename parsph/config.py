@@ -48,8 +48,9 @@ SCHEMA = {
             "spread studies", non_negative=True),
         Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
         Key("scheme", str, "paper", "", "'paper': the paper's method, every key below at its default; 'modern': "
-            "density_diffusion = 'fourtakas', wall_layout = 'surface_fitted' and shifting = 'fickian' unless the case "
-            "sets them (README, Schemes)", choices=("paper", "modern")),
+            "density_diffusion = 'fourtakas', wall_layout = 'surface_fitted', shifting = 'fickian' and "
+            "gradient_correction = 'renormalised' unless the case sets them (README, Schemes)",
+            choices=("paper", "modern")),
         Key("density_diffusion", str, "none", "", "a diffusion term in the continuity equation (5), delta h c0 "
             "times a Laplacian of the density over the water neighbours: 'none', the paper's; 'molteni' (Molteni & "
             "Colagrossi 2009); 'fourtakas', the same with each particle's hydrostatic density below the initial "
@@ -80,6 +81,13 @@ SCHEMA = {
             "sum_j V_j W_ij (with the particle's own term) is below this: C is 1 inside the water, about 1/2 on a "
             "free surface and below 1 wherever the kernel is cut off by air or the particles stand sparser than "
             "their volumes, where a shift would swell the water (README, Schemes)", non_negative=True),
+        Key("gradient_correction", str, "none", "", "'none': the kernel gradient as it is, the paper's; "
+            "'renormalised': the momentum equation's kernel gradient corrected at each end of a pair by the inverse "
+            "of that particle's first moment M = sum_j V_j (x_j - x_i) grad_i W_ij (Bonet & Lok 1999), each end's "
+            "pressure taking the other end's correction, so a linear pressure field's gradient comes out exact "
+            "whatever the particles' arrangement and the pair forces stay opposite; faded out where the support is "
+            "cut off (det M from 0.8 down to 0.6: a free surface) (README, Schemes)",
+            choices=("none", "renormalised")),
         Key("initial_pressure", str, "hydrostatic", "", "initial water state: 'hydrostatic' density or 'uniform' rho0",
             choices=("hydrostatic", "uniform")),
     ),
@@ -320,7 +328,7 @@ def _resolve_gauges(tables, source):
 
 # what [sph] scheme sets, for the keys a case leaves out
 SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted",
-                                   "shifting": "fickian"}}
+                                   "shifting": "fickian", "gradient_correction": "renormalised"}}
 
 
 def validate(raw: dict, source: str = "<case>") -> Case:

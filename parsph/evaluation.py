@@ -10,8 +10,8 @@ import numpy as np
 from .formulas import SUPPORT, tait_density, tait_pressure
 from .interactions import KernelConstants, particle_factors, pass_one, pass_two
 from .neighbours import CellGrid
-from .particles import FLUID, GHOST, WALL
-from .walls import copy_from_parents, count_ghosts, fill_ghosts, mirror_strain
+from .particles import CORRECTION_FIELDS, FLUID, GHOST, STRAIN_FIELDS, WALL
+from .walls import copy_from_parents, count_ghosts, fill_ghosts, mirror_tensor
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -78,6 +78,8 @@ class ForceEvaluation:
         self.scratch = scratch
         # a wide halo holds every neighbour of the halo rows that owned rows read, so their strain is computed here
         self.wide_halo = case.parallel.strain_halo == "wide"
+        self.after_pass_one = tuple(name for name in STRAIN_FIELDS
+                                    if self.constants.renormalise or name not in CORRECTION_FIELDS)
         self.ghost_gravity_head = case.fluid.gravity if s.ghost_pressure == "hydrostatic" else 0.0
         self.grid = CellGrid(*box, SUPPORT * self.h)
         # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours in the support,
@@ -113,7 +115,7 @@ class ForceEvaluation:
         with phase("pass 1"):
             self.pass_one(P, sent_first, listed, n_listed)
         with phase("strain exchange"):
-            pending = None if self.wide_halo else domain.start_halo_update(P)
+            pending = None if self.wide_halo else domain.start_halo_update(P, self.after_pass_one)
         with phase("pass 1"):
             self.pass_one(P, rest, listed, n_listed)
         with phase("strain exchange"):
@@ -129,7 +131,10 @@ class ForceEvaluation:
                 self.pass_one(P, np.arange(n_targets), listed, n_listed)
                 most = int(n_listed[:n_targets].max(initial=0))
         with phase("ghosts"):
-            mirror_strain(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
+            mirror_tensor(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
+            if self.constants.renormalise:
+                mirror_tensor(P.correction_xx, P.correction_xy, P.correction_yy, self.ghost_parent,
+                              self.ghost_reflection, P.n_owned + P.n_halo, n)
         reaction = buffer("reaction", n, shape=(len(self.walls.bodies), 3))
         c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy = (buffer(name, n) for name in
                                                         ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
@@ -137,7 +142,8 @@ class ForceEvaluation:
             particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
                              tau_yy)
             pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, listed, n_listed,
-                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, self.walls.body_centres, P.ax, P.ay, reaction)
+                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
+                     self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
         return n
 
@@ -146,7 +152,8 @@ class ForceEvaluation:
         g = self.grid
         pass_one(self.constants, rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, g.cell_of, g.cell_start, g.order,
                  g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y, P.grad_c_x, P.grad_c_y,
-                 P.concentration, P.density_along_shift, P.n_neigh, listed, n_listed, self.rho_diffused)
+                 P.concentration, P.density_along_shift, P.correction_xx, P.correction_xy, P.correction_yy, P.n_neigh,
+                 listed, n_listed, self.rho_diffused)
 
     def diffused_density(self, P):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or

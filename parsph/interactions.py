@@ -30,6 +30,7 @@ class KernelConstants(NamedTuple):
     gy: float
     diffusion: float  # the density diffusion's 2 delta h c0, 0 without it
     shifting: bool  # pass 1 sums the particle concentration and its gradient
+    renormalise: bool  # pass 1 inverts the kernel gradient's first moment, pass 2 applies it
     rho0: float  # Tait's equation of state
     b_eos: float
     gamma: float
@@ -44,14 +45,35 @@ class KernelConstants(NamedTuple):
                    n1=s.repulsion_n1, n2=s.repulsion_n2, gx=0.0, gy=-case.fluid.gravity,
                    diffusion=(2.0 * s.density_diffusion_delta * h * case.sound_speed
                               if s.density_diffusion != "none" else 0.0),
-                   shifting=s.shifting != "none", rho0=case.fluid.rho0, b_eos=b_eos, gamma=case.fluid.gamma,
+                   shifting=s.shifting != "none", renormalise=s.gradient_correction == "renormalised",
+                   rho0=case.fluid.rho0, b_eos=b_eos, gamma=case.fluid.gamma,
                    viscosity=case.fluid.viscosity)
+
+
+# det M from which the gradient correction applies in full, and to which it fades out. A free surface's row reads
+# 0.43-0.63 at h = dx, from a lattice to a jitter of 0.3 spacings; water inside reads above 0.82 in 95 % of
+# particles at a jitter of 0.15 spacings, 1.026 on a square lattice
+CORRECTION_FULL = 0.8
+CORRECTION_NONE = 0.6
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def gradient_correction(mxx, mxy, myy):
+    """The inverse of a symmetric first moment M, blended linearly in det M to the identity between
+    CORRECTION_FULL and CORRECTION_NONE."""
+    det = mxx * myy - mxy * mxy
+    weight = min(max((det - CORRECTION_NONE) / (CORRECTION_FULL - CORRECTION_NONE), 0.0), 1.0)
+    if weight == 0.0:
+        return 1.0, 0.0, 1.0
+    inv_det = 1.0 / det
+    rest = 1.0 - weight
+    return rest + weight * myy * inv_det, -weight * mxy * inv_det, rest + weight * mxx * inv_det
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start, order, ncx, ncy, span,
-             drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, concentration, density_along_shift, n_neigh,
-             listed, n_listed, rho_diffused):
+             drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, concentration, density_along_shift,
+             correction_xx, correction_xy, correction_yy, n_neigh, listed, n_listed, rho_diffused):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
     `targets`.
 
@@ -70,6 +92,14 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
     direction -grad C, -grad C . grad rho with grad rho = sum_j V_j (rho_j - rho_i) grad_i W_ij; left untouched
     without.
 
+    With `constants.renormalise`: the kernel gradient's first moment M = sum_j V_j (x_j - x_i) grad_i W_ij over
+    water and ghosts, and the correction L = M^-1, whose mean over a pair's two ends pass 2 applies to its kernel
+    gradient. On a lattice M is not the
+    identity at h = dx: 1.013 on a square one and 0.978 on a hexagonal one (cubic spline), so a still column's
+    pressure settled 0.8 % below the weight of the water above as laid out and 1.9 % above it once shifting had
+    disordered it. Where the kernel is cut off (a free surface: det M about 1/2) M^-1 would amplify a one-sided
+    sum, so L is blended to the identity as det M falls from CORRECTION_FULL to CORRECTION_NONE. Without: L = I.
+
     The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
     2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their
     number; the row's last slot takes every candidate's write once the row is full, so when n_listed[i]
@@ -79,6 +109,7 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
     r0 = constants.r0
     diffusion = constants.diffusion
     shifting = constants.shifting
+    renormalise = constants.renormalise
     norm = kernel_norm(h, DIMENSION)
     reach2 = (SUPPORT * h) ** 2
     r0_2 = r0 * r0
@@ -107,6 +138,9 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
         cy = 0.0
         rx = 0.0
         ry = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
         filled = m[i] / rhoi * kernel_w(0.0, h, norm)
         count = 0
         n_list = 0
@@ -140,6 +174,10 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
                     cy += wy
                     rx += (rho[j] - rhoi) * wx
                     ry += (rho[j] - rhoi) * wy
+                if renormalise:
+                    mxx -= dx * wx
+                    mxy -= dx * wy
+                    myy -= dy * wy
                 gxx += dvx * wx
                 gxy += dvy * wx
                 gyx += dvx * wy
@@ -162,6 +200,10 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
             grad_c_y[i] = cy
             concentration[i] = filled
             density_along_shift[i] = -(cx * rx + cy * ry)
+        lxx, lxy, lyy = gradient_correction(mxx, mxy, myy) if renormalise else (1.0, 0.0, 1.0)
+        correction_xx[i] = lxx
+        correction_xy[i] = lxy
+        correction_yy[i] = lyy
         n_neigh[i] = count
         n_listed[i] = n_list
 
@@ -184,7 +226,7 @@ def particle_factors(constants, n, p, rho, sxx, sxy, syy, c_sound, p_over_rho2, 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_listed, c_sound, p_over_rho2,
-             tau_xx, tau_xy, tau_yy, body_center, ax, ay, reaction):
+             tau_xx, tau_xy, tau_yy, correction_xx, correction_xy, correction_yy, body_center, ax, ay, reaction):
     """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles,
     over the neighbours pass 1 listed.
 
@@ -193,6 +235,13 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
     (Fx, Fy, Mz about body_center[b]) of the force particle i exerts on body b through its ghosts
     and virtual particles: the negative of their force on i, times m_i, applied on the wall line.
     `c_sound`, `p_over_rho2` and `tau_*` come from particle_factors.
+
+    With `constants.renormalise`, pass 1's corrections L (a ghost's is its parent's, mirrored) enter the pressure
+    term as sum_j m_j (p_i / rho_i^2 L_j + p_j / rho_j^2 L_i) grad_i W_ij, the cross-weighted form SPHinXsys
+    documents: its part in p_j - p_i carries L_i alone, so a linear pressure field's gradient is exact whatever the
+    neighbours' corrections, and the pair term stays antisymmetric, so the water's internal forces cancel and the
+    walls carry its whole weight (with L_i alone the still girder's lift read 1.075 of its buoyancy). The
+    viscous terms take the mean of the two corrected gradients.
     """
     h = constants.h
     alpha = constants.alpha
@@ -203,6 +252,7 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
     n2 = constants.n2
     gx = constants.gx
     gy = constants.gy
+    renormalise = constants.renormalise
     norm = kernel_norm(h, DIMENSION)
     n_bodies = reaction.shape[1]
     for i in numba.prange(n_targets):
@@ -214,6 +264,9 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
             continue
         xi = x[i]
         yi = y[i]
+        lxx = correction_xx[i]
+        lxy = correction_xy[i]
+        lyy = correction_yy[i]
         accx = 0.0
         accy = 0.0
         for k in range(n_listed[i]):
@@ -230,18 +283,31 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
             elif r2 > 0.0:
                 r = math.sqrt(r2)
                 f = kernel_dwdr(r, h, norm) / r
-                wx = f * dx
-                wy = f * dy
                 dvx = vx[i] - vx[j]
                 dvy = vy[i] - vy[j]
                 visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (c_sound[i] + c_sound[j]),
                                             0.5 * (rho[i] + rho[j]), alpha, beta)
-                scalar = p_over_rho2[i] + p_over_rho2[j] + visc
+                if renormalise:
+                    # the gradient corrected at either end; each end's pressure takes the other end's
+                    ix = f * (lxx * dx + lxy * dy)
+                    iy = f * (lxy * dx + lyy * dy)
+                    jx = f * (correction_xx[j] * dx + correction_xy[j] * dy)
+                    jy = f * (correction_xy[j] * dx + correction_yy[j] * dy)
+                    wx = 0.5 * (ix + jx)
+                    wy = 0.5 * (iy + jy)
+                    push_x = p_over_rho2[i] * jx + p_over_rho2[j] * ix + visc * wx
+                    push_y = p_over_rho2[i] * jy + p_over_rho2[j] * iy + visc * wy
+                else:
+                    wx = f * dx
+                    wy = f * dy
+                    scalar = p_over_rho2[i] + p_over_rho2[j] + visc
+                    push_x = scalar * wx
+                    push_y = scalar * wy
                 txx = tau_xx[i] + tau_xx[j]
                 txy = tau_xy[i] + tau_xy[j]
                 tyy = tau_yy[i] + tau_yy[j]
-                fx = m[j] * (-scalar * wx + txx * wx + txy * wy)
-                fy = m[j] * (-scalar * wy + txy * wx + tyy * wy)
+                fx = m[j] * (-push_x + txx * wx + txy * wy)
+                fy = m[j] * (-push_y + txy * wx + tyy * wy)
                 if kind[j] == FLUID:
                     accx += fx
                     accy += fy

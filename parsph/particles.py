@@ -55,6 +55,11 @@ FIELDS = {
     # pass 1's particle concentration, its gradient and the density's rate of change along -grad C: the shifting's
     "grad_c_x": Field(np.float64), "grad_c_y": Field(np.float64), "concentration": Field(np.float64),
     "density_along_shift": Field(np.float64),
+    # pass 1's gradient correction, the inverse of the kernel gradient's moment (symmetric), which pass 2 applies
+    # to each pair as the mean of its two ends'
+    "correction_xx": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
+    "correction_xy": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
+    "correction_yy": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
     "n_neigh": Field(np.int32),
 }
 
@@ -67,6 +72,8 @@ def fields_where(**rule) -> tuple[str, ...]:
 # what a neighbour's kernels read of a halo particle before pass 1, and after it
 HALO_FIELDS = fields_where(halo=BEFORE_PASS_1)
 STRAIN_FIELDS = fields_where(halo=AFTER_PASS_1)
+# of those, what only the renormalised gradient reads (otherwise the identity everywhere, and not sent)
+CORRECTION_FIELDS = ("correction_xx", "correction_xy", "correction_yy")
 GHOST_COPIED_FIELDS = fields_where(ghost=GHOST_COPY)
 WRITTEN_FIELDS = fields_where(written=True)
 CHECKPOINT_FIELDS = fields_where(checkpointed=True)

@@ -320,8 +320,8 @@ def copy_from_parents(arrays: dict[str, np.ndarray], parent: np.ndarray, first: 
 
 
 @numba.njit(cache=True)
-def mirror_strain(sxx, sxy, syy, parent, reflection, first, last):
-    """Ghost strain-rate tensors from their parents': S_g = R S_p R^T."""
+def mirror_tensor(sxx, sxy, syy, parent, reflection, first, last):
+    """Ghost symmetric tensors (the strain rate, the gradient correction) from their parents': S_g = R S_p R^T."""
     for g in range(first, last):
         i = parent[g]
         r00 = reflection[g, 0]

@@ -113,19 +113,24 @@ def disordered_block(seed, dx=0.005, h_over_dx=1.0, side=24):
     return x, y, vx, vy, rho, m, h_over_dx * dx
 
 
-def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None):
-    """Pass 1's outputs (drho, strain rates, XSPH sums) for water particles with no wall anywhere near."""
+def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, renormalise=False):
+    """Pass 1's outputs (drho, strain rates, XSPH sums, gradient correction) for water particles with no wall
+    anywhere near, and its neighbour table (`listed`, `n_listed`)."""
     n = len(x)
     grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h)
     grid.build(x, y, n)
     out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
-                                    "concentration", "density_along_shift")}
+                                    "concentration", "density_along_shift", "correction_xx", "correction_xy",
+                                    "correction_yy")}
     listed, n_listed, n_neigh = np.zeros((n, 64), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32)
-    pass_one(kernel_constants(h, diffusion=diffusion, shifting=True), np.arange(n), x, y, vx, vy, rho, m,
-             np.full(n, FLUID, np.int8), grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
+    pass_one(kernel_constants(h, diffusion=diffusion, shifting=True, renormalise=renormalise), np.arange(n), x, y,
+             vx, vy, rho, m, np.full(n, FLUID, np.int8), grid.cell_of, grid.cell_start, grid.order, grid.ncx,
+             grid.ncy, grid.span,
              out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"],
-             out["grad_c_y"], out["concentration"], out["density_along_shift"], n_neigh, listed, n_listed,
+             out["grad_c_y"], out["concentration"], out["density_along_shift"], out["correction_xx"],
+             out["correction_xy"], out["correction_yy"], n_neigh, listed, n_listed,
              rho if rho_diffused is None else rho_diffused)
+    out["listed"], out["n_listed"] = listed, n_listed
     return out
 
 

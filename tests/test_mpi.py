@@ -57,6 +57,18 @@ def test_a_wide_halo_instead_of_the_strain_exchange_gives_the_same_particles(tmp
         assert np.max(np.abs(one[name] - wide[name])) <= 1e-9 * np.max(np.abs(one[name])), name
 
 
+@pytest.mark.parametrize("strain_halo", ["exchange", "wide"])
+def test_the_modern_scheme_gives_the_one_rank_particles_on_two_ranks(tmp_path, strain_halo):
+    # its gradient correction is read at both ends of a pair: the halo rows carry theirs, sent after pass 1 or
+    # computed there through the wide halo (jittered, so that no two particles have the same)
+    modern = merged(DAM_BREAK, sph={"scheme": "modern", "initial_jitter": 0.1})
+    one = run_steps(tmp_path, 1, modern, steps=100)
+    two = run_steps(tmp_path, 2, merged(modern, parallel={"strain_halo": strain_halo}), steps=100)
+    for name in ("x", "y", "vx", "vy", "rho"):
+        assert np.max(np.abs(one[name] - two[name])) <= 1e-9 * np.max(np.abs(one[name])), name
+    assert np.max(np.abs(one["vx"])) > 0.05
+
+
 def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
     one, two = one_and_two
     n = len(one["gid"])

@@ -26,7 +26,8 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     kind = np.array(kinds, np.int8)
     body = np.zeros(2, np.int16)
     out = {k: np.zeros(2) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
-                                    "concentration", "density_along_shift", "ax", "ay")}
+                                    "concentration", "density_along_shift", "correction_xx", "correction_xy",
+                                    "correction_yy", "ax", "ay")}
     n_neigh = np.zeros(2, np.int32)
     grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
     grid.build(x, y, 2)
@@ -36,12 +37,13 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     constants = kernel_constants(h, strength=10.0, viscosity=0.0)
     pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, kind, *args, out["drho"], out["sxx"], out["sxy"],
              out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
-             out["density_along_shift"], n_neigh, listed, n_listed, rho)
+             out["density_along_shift"], out["correction_xx"], out["correction_xy"], out["correction_yy"], n_neigh,
+             listed, n_listed, rho)
     reaction = np.zeros((2, 1, 3))
     factors = [np.zeros(2) for _ in range(5)]
     particle_factors(constants, 2, p, rho, out["sxx"], out["sxy"], out["syy"], *factors)
-    pass_two(constants, 2, x, y, vx, vy, rho, m, kind, body, listed, n_listed, *factors, np.zeros((1, 2)), out["ax"],
-             out["ay"], reaction)
+    pass_two(constants, 2, x, y, vx, vy, rho, m, kind, body, listed, n_listed, *factors, out["correction_xx"],
+             out["correction_xy"], out["correction_yy"], np.zeros((1, 2)), out["ax"], out["ay"], reaction)
     return out, reaction
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from parsph.particles import FIELDS, FLUID, GHOST, GHOST_MIRROR_TENSOR, STRAIN_FIELDS
-from parsph.walls import Segment, Walls, copy_from_parents, count_ghosts, fill_ghosts, mirror_strain
+from parsph.walls import Segment, Walls, copy_from_parents, count_ghosts, fill_ghosts, mirror_tensor
 
 
 def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0):
@@ -155,14 +155,14 @@ def test_ghost_strain_tensor_is_mirrored():
     arrays, _, parent, reflection, _ = ghosts_of(walls, np.array([0.5]), np.array([0.005]), np.zeros(1),
                                                  np.zeros(1), 0.02)
     sxx, sxy, syy = np.array([1.0, 0]), np.array([0.7, 0]), np.array([-2.0, 0])
-    mirror_strain(sxx, sxy, syy, parent, reflection, 1, 2)
+    mirror_tensor(sxx, sxy, syy, parent, reflection, 1, 2)
     # reflecting across y = 0 flips the shear and keeps the normal components
     assert (sxx[1], sxy[1], syy[1]) == pytest.approx((1.0, -0.7, -2.0))
 
 
 def test_the_field_table_gives_a_ghost_every_field_a_neighbour_reads():
     # ghosts are neighbours as halo rows are, so each field the halo carries needs a ghost rule (but the id, which
-    # no kernel reads); what it carries after pass 1 is the strain tensor mirror_strain mirrors
+    # no kernel reads); what it carries after pass 1 are the tensors mirror_tensor mirrors
     assert [name for name, f in FIELDS.items() if f.halo and not f.ghost] == ["gid"]
     assert STRAIN_FIELDS == tuple(name for name, f in FIELDS.items() if f.ghost == GHOST_MIRROR_TENSOR)
 

@@ -1,0 +1,143 @@
+"""The renormalised kernel gradient: pass 1's correction inverts the gradient's first moment, pass 2 then gets a
+linear pressure field's gradient exact on any lattice, and a still tank's pressure meets the weight above it."""
+import numpy as np
+import pytest
+from helpers import kernel_constants, pass_one_sums, tank_case
+
+from parsph.formulas import kernel_dwdr, kernel_norm
+from parsph.interactions import CORRECTION_FULL, CORRECTION_NONE, particle_factors, pass_two
+from parsph.particles import FLUID
+from parsph.solver import Simulation
+
+DX = 0.01
+RHO = 1000.0
+G = 9.81
+
+
+def square_lattice(side=16):
+    ix, iy = np.meshgrid(np.arange(side), np.arange(side))
+    return ix.ravel() * DX, iy.ravel() * DX
+
+
+def hexagonal_lattice(side=16):
+    """Rows offset by half a spacing, each particle's area still DX^2."""
+    pitch = DX * np.sqrt(2.0 / np.sqrt(3.0))
+    ix, iy = np.meshgrid(np.arange(side), np.arange(side))
+    return (ix + 0.5 * (iy % 2)).ravel() * pitch, iy.ravel() * pitch * np.sqrt(3.0) / 2.0
+
+
+def interior(x, y, margin=3 * DX):
+    return ((x > x.min() + margin) & (x < x.max() - margin) & (y > y.min() + margin) & (y < y.max() - margin))
+
+
+def pressure_accelerations(x, y, p, renormalise, rho=None):
+    """Pass 2's acceleration of still water (at uniform density unless given) under the pressures p, less gravity."""
+    n = len(x)
+    rho = np.full(n, RHO) if rho is None else rho
+    m, still = np.full(n, RHO * DX * DX), np.zeros(n)
+    out = pass_one_sums(x, y, still, still, rho, m, DX, renormalise=renormalise)
+    constants = kernel_constants(DX, renormalise=renormalise)
+    factors = [np.zeros(n) for _ in range(5)]
+    particle_factors(constants, n, p, rho, out["sxx"], out["sxy"], out["syy"], *factors)
+    ax, ay = np.zeros(n), np.zeros(n)
+    pass_two(constants, n, x, y, still, still, rho, m, np.full(n, FLUID, np.int8), np.zeros(n, np.int16),
+             out["listed"], out["n_listed"], *factors, out["correction_xx"], out["correction_xy"],
+             out["correction_yy"], np.zeros((1, 2)), ax, ay, np.zeros((n, 1, 3)))
+    return ax - constants.gx, ay - constants.gy
+
+
+# the moment's lattice sums at h = dx for the cubic spline (summed to 5 spacings by hand, a separate script): 1.0131
+# on a square lattice, 0.9783 on a hexagonal one; a linear pressure's gradient reads that much off without the fix
+@pytest.mark.parametrize("lattice, moment", [(square_lattice, 1.0131), (hexagonal_lattice, 0.9783)])
+def test_a_linear_pressure_field_gets_its_exact_gradient_on_either_lattice(lattice, moment):
+    x, y = lattice()
+    gradient = np.array([300.0, -2000.0])  # Pa/m
+    p = 5000.0 + gradient[0] * x + gradient[1] * y
+    inside = interior(x, y)
+    exact = -gradient / RHO
+    plain = pressure_accelerations(x, y, p, renormalise=False)
+    fixed = pressure_accelerations(x, y, p, renormalise=True)
+    for axis in range(2):
+        assert plain[axis][inside] / exact[axis] == pytest.approx(moment, abs=2e-4)
+        assert fixed[axis][inside] == pytest.approx(exact[axis], rel=1e-9)
+
+
+def test_the_correction_inverts_the_moment_of_a_disordered_block_and_leaves_a_free_surface_alone():
+    rng = np.random.default_rng(4)
+    x, y = square_lattice(20)
+    x, y = x + rng.uniform(-0.15, 0.15, x.size) * DX, y + rng.uniform(-0.15, 0.15, y.size) * DX
+    n = len(x)
+    rho = RHO * (1.0 + rng.uniform(-0.01, 0.01, n))
+    m = RHO * DX * DX * np.ones(n)
+    out = pass_one_sums(x, y, np.zeros(n), np.zeros(n), rho, m, DX, renormalise=True)
+    # the moment summed here directly, over every pair
+    dx, dy = x[:, None] - x[None, :], y[:, None] - y[None, :]
+    r = np.hypot(dx, dy)
+    np.fill_diagonal(r, 1.0)
+    f = np.vectorize(kernel_dwdr)(r, DX, kernel_norm(DX, 2)) / r * (m / rho)[None, :]
+    moment = np.stack([np.stack([-(f * dx * dx).sum(1), -(f * dx * dy).sum(1)], -1),
+                       np.stack([-(f * dy * dx).sum(1), -(f * dy * dy).sum(1)], -1)], -2)
+    correction = np.stack([np.stack([out["correction_xx"], out["correction_xy"]], -1),
+                           np.stack([out["correction_xy"], out["correction_yy"]], -1)], -2)
+    det = np.linalg.det(moment)
+    inverse = np.linalg.inv(moment)
+    full, none = det >= CORRECTION_FULL, det <= CORRECTION_NONE
+    inside = interior(x, y)
+    assert np.count_nonzero(full & inside) > 0.9 * np.count_nonzero(inside)
+    assert np.abs(correction[full] @ moment[full] - np.eye(2)).max() < 1e-9
+    assert np.abs(moment[full & inside] - np.eye(2)).max() > 0.02  # the disorder's error, which the correction removes
+    # between, blended linearly in det M
+    weight = ((det - CORRECTION_NONE) / (CORRECTION_FULL - CORRECTION_NONE))[:, None, None]
+    between = ~full & ~none
+    blend = (1.0 - weight) * np.eye(2) + weight * inverse
+    assert np.count_nonzero(between) > 0 and np.abs(correction[between] - blend[between]).max() < 1e-9
+    # the top row's kernel is cut off by the air (det M about 1/2): never corrected in full, mostly left as it was
+    top = (y > y.max() - 0.5 * DX) & (x > x.min() + 3 * DX) & (x < x.max() - 3 * DX)
+    assert not np.any(full[top]) and np.count_nonzero(none[top]) >= 0.8 * np.count_nonzero(top)
+    assert np.all(correction[none] == np.eye(2))
+
+
+def test_the_corrected_pair_forces_stay_opposite_so_the_waters_momentum_is_kept():
+    rng = np.random.default_rng(5)
+    x, y = square_lattice(20)
+    x, y = x + rng.uniform(-0.15, 0.15, x.size) * DX, y + rng.uniform(-0.15, 0.15, y.size) * DX
+    rho = RHO * (1.0 + rng.uniform(-0.01, 0.01, x.size))
+    p = rng.uniform(0.0, 2000.0, x.size)
+    ax, ay = pressure_accelerations(x, y, p, renormalise=True, rho=rho)
+    mass = RHO * DX * DX
+    # the particles' accelerations differ from the uncorrected ones, yet their momentum rates still sum to nought
+    plain_ax, _ = pressure_accelerations(x, y, p, renormalise=False, rho=rho)
+    assert np.abs(ax - plain_ax).max() > 0.05 * np.abs(plain_ax).max()
+    assert abs(np.sum(mass * ax)) < 1e-12 * np.sum(mass * np.abs(ax))
+    assert abs(np.sum(mass * ay)) < 1e-12 * np.sum(mass * np.abs(ay))
+
+
+def mean_pressure_over_weight_above(comm, gradient_correction, spacing=0.005, since=0.4, end=0.5):
+    """The modern scheme's still tank: the centre line's pressure over the weight of the water above, mean over
+    [since, end] read every 10 steps, at mid-depth and 0.1 of the depth above the bed."""
+    case = tank_case(sph={"scheme": "modern", "spacing": spacing, "gradient_correction": gradient_correction},
+                     time={"end_time": end})
+    sim = Simulation(case, comm)
+    depth, length = case.geometry.water_height, case.geometry.length
+    heights = np.array([0.5, 0.1]) * depth
+    ratios = []
+    while sim.time < end - 1e-9:
+        sim.step(sim.next_dt())
+        if sim.time >= since and sim.step_count % 10 == 0:
+            P = sim.particles
+            water = P.kind[:P.n_owned] == FLUID
+            y, m = P.y[:P.n_owned][water], P.m[:P.n_owned][water]
+            side = np.sqrt(m / P.rho[:P.n_owned][water])
+            above = np.clip((y[None, :] + 0.5 * side - heights[:, None]) / side, 0.0, 1.0)
+            weight = G * (above * m).sum(axis=1) / length
+            ratios.append(sim.probes.interpolate(np.full(2, 0.5 * length), heights, ["p"])[:, 0] / weight)
+    return np.mean(ratios, axis=0) - 1.0
+
+
+def test_a_still_tank_with_the_renormalised_gradient_carries_the_weight_of_the_water_above(comm):
+    # measured at 5 mm: +0.19 % / +0.30 % (mid-depth / near the bed) with the correction, -0.95 % / -0.76 % without
+    # it (the square lattice's moment, 1.013 at h = dx, less the tank's compression)
+    fixed = mean_pressure_over_weight_above(comm, "renormalised")
+    plain = mean_pressure_over_weight_above(comm, "none")
+    assert np.all(np.abs(fixed) < 0.005)
+    assert np.all(plain < -0.005)
