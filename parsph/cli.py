@@ -143,7 +143,7 @@ def check_memory(case, comm):
 
 def case_of_checkpoint(path, overrides=()):
     """The resolved case stored in a checkpoint, with 'section.key=value' overrides (e.g. a later end_time)."""
-    from .config import parse_override, validate
+    from .config import SCHEMA, SCHEMES, parse_override, validate
     from .hdf5io import read_attrs
     try:
         attrs = read_attrs(path)
@@ -152,6 +152,10 @@ def case_of_checkpoint(path, overrides=()):
     if "plugins" not in attrs:
         raise CaseError(f"{path}: not a parsph checkpoint (no run state in it)")
     raw = json.loads(attrs["case"])
+    sph = raw.get("sph", {})
+    for key in SCHEMES.get(sph.get("scheme"), {}):
+        # a key the scheme came to set after the run started: the run goes on as it began, at the key's default
+        sph.setdefault(key, SCHEMA["sph"][key].default)
     for text in overrides:
         section, key, value = parse_override(text)
         raw.setdefault(section, {})[key] = value

@@ -49,3 +49,23 @@ def test_a_checkpoint_continues_the_run_bit_for_bit(comm, tmp_path, scheme):
     assert resumed.ledger == straight.ledger
     for name in ("gid", "x", "y", "vx", "vy", "rho", "p"):
         assert np.array_equal(resumed.particles.owned(name), straight.particles.owned(name)), name
+
+
+def test_a_checkpoint_of_a_modern_run_from_before_the_gradient_correction_continues_without_it(comm, tmp_path):
+    import json
+
+    import h5py
+
+    from parsph.cli import case_of_checkpoint
+    sim = Simulation(tank_case(sph={"scheme": "modern"}, time={"end_time": 1.0}), comm)
+    path = tmp_path / "checkpoint.h5"
+    checkpoint.save(path, sim, "gather", {})
+    assert case_of_checkpoint(path).sph.gradient_correction == "renormalised"
+    with h5py.File(path, "r+") as f:
+        stored = json.loads(f.attrs["case"])
+        # the resolved case as the code before session 11 wrote it: every key of its own, this one unknown to it
+        del stored["sph"]["gradient_correction"]
+        f.attrs["case"] = json.dumps(stored)
+    old = case_of_checkpoint(path)
+    assert old.sph.gradient_correction == "none"
+    assert (old.sph.shifting, old.sph.density_diffusion) == ("fickian", "fourtakas")

@@ -135,8 +135,9 @@ def mean_pressure_over_weight_above(comm, gradient_correction, spacing=0.005, si
 
 
 def test_a_still_tank_with_the_renormalised_gradient_carries_the_weight_of_the_water_above(comm):
-    # measured at 5 mm: +0.19 % / +0.30 % (mid-depth / near the bed) with the correction, -0.95 % / -0.76 % without
-    # it (the square lattice's moment, 1.013 at h = dx, less the tank's compression)
+    # measured at 5 mm: +0.30 % / +0.35 % (mid-depth / near the bed) with the correction, -0.81 % / -0.73 % without
+    # it (the square lattice's moment, 1.013 at h = dx). What is left with it is the symmetric form's zero-order
+    # term in a weakly compressible column, about g (H - y) / c0^2 of the pressure: 0.25 % at mid-depth here
     fixed = mean_pressure_over_weight_above(comm, "renormalised")
     plain = mean_pressure_over_weight_above(comm, "none")
     assert np.all(np.abs(fixed) < 0.005)
