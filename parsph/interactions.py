@@ -93,12 +93,12 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
     without.
 
     With `constants.renormalise`: the kernel gradient's first moment M = sum_j V_j (x_j - x_i) grad_i W_ij over
-    water and ghosts, and the correction L = M^-1, whose mean over a pair's two ends pass 2 applies to its kernel
-    gradient. On a lattice M is not the
-    identity at h = dx: 1.013 on a square one and 0.978 on a hexagonal one (cubic spline), so a still column's
+    water and ghosts, and the correction L = M^-1 that pass 2 applies at both ends of a pair. On a lattice M is not
+    the identity at h = dx: 1.013 on a square one and 0.978 on a hexagonal one (cubic spline), so a still column's
     pressure settled 0.8 % below the weight of the water above as laid out and 1.9 % above it once shifting had
-    disordered it. Where the kernel is cut off (a free surface: det M about 1/2) M^-1 would amplify a one-sided
-    sum, so L is blended to the identity as det M falls from CORRECTION_FULL to CORRECTION_NONE. Without: L = I.
+    moved it towards a hexagonal order. Where the kernel is cut off (a free surface: det M about 1/2) M^-1 would
+    amplify a one-sided sum, so L is blended to the identity as det M falls from CORRECTION_FULL to
+    CORRECTION_NONE. Without: L = I.
 
     The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
     2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their

@@ -56,7 +56,7 @@ FIELDS = {
     "grad_c_x": Field(np.float64), "grad_c_y": Field(np.float64), "concentration": Field(np.float64),
     "density_along_shift": Field(np.float64),
     # pass 1's gradient correction, the inverse of the kernel gradient's moment (symmetric), which pass 2 applies
-    # to each pair as the mean of its two ends'
+    # at both ends of each pair
     "correction_xx": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
     "correction_xy": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
     "correction_yy": Field(np.float64, AFTER_PASS_1, GHOST_MIRROR_TENSOR),
