@@ -327,7 +327,11 @@ XVFB_RUN = shutil.which("xvfb-run", path="/usr/bin:/bin")
 @pytest.mark.parametrize("view", ["flume", "girder"])
 def test_paraview_screenshot(run_dir, tmp_path, view):
     out = tmp_path / "paraview.png"
-    display = [] if os.environ.get("DISPLAY") else [XVFB_RUN, "-a"]
+    # xvfb-run -a looks for a free display from :99 up; a server from the run before that is still going down
+    # can hold :99 without its lock (one CI run's second screenshot met "bad X server connection. DISPLAY=:99"),
+    # so each screenshot starts its search at a display of its own
+    first_display = 100 + 2 * (os.getpid() % 400) + ["flume", "girder"].index(view)
+    display = [] if os.environ.get("DISPLAY") else [XVFB_RUN, "-a", "-n", str(first_display)]
     done = subprocess.run([*display, PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir),
                            "--time", "0.5", "--view", view, "--screenshot", str(out)],
                           env={**os.environ, "PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=120)
