@@ -46,8 +46,9 @@ def pressure_accelerations(x, y, p, renormalise, rho=None):
     return ax - constants.gx, ay - constants.gy
 
 
-# the moment's lattice sums at h = dx for the cubic spline (summed to 5 spacings by hand, a separate script): 1.0131
-# on a square lattice, 0.9783 on a hexagonal one; a linear pressure's gradient reads that much off without the fix
+# the moment's lattice sums at h = dx for the cubic spline (summed to 5 spacings, a scratch script of session 11):
+# 1.0131 on a square lattice, 0.9783 on a hexagonal one; a linear pressure's gradient reads that much off without
+# the fix
 @pytest.mark.parametrize("lattice, moment", [(square_lattice, 1.0131), (hexagonal_lattice, 0.9783)])
 def test_a_linear_pressure_field_gets_its_exact_gradient_on_either_lattice(lattice, moment):
     x, y = lattice()
