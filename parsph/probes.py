@@ -39,6 +39,16 @@ class Probes:
         total = sim.evaluation.reaction[: sim.particles.n_owned].sum(axis=0)
         return sim.domain.sum(total.ravel()).reshape(total.shape)
 
+    def weight_above(self, heights, width):
+        """The weight of the water above each height over all ranks, per unit length of a tank `width` wide: each
+        particle counted as a square of its own volume, m / rho, so that one straddling a height counts in part."""
+        P = self.sim.particles
+        water = P.fluid_mask()
+        y, m, rho = P.owned("y")[water], P.owned("m")[water], P.owned("rho")[water]
+        side = np.sqrt(m / rho)
+        part_above = np.clip((y[None, :] + 0.5 * side - np.asarray(heights, float)[:, None]) / side, 0.0, 1.0)
+        return self.sim.domain.sum(self.sim.case.fluid.gravity * (part_above * m).sum(axis=1) / width)
+
     def interpolate(self, px, py, names, support=False):
         """Shepard-normalised SPH interpolation of water fields at points, over all ranks' water.
 

@@ -83,13 +83,7 @@ class ColumnPressure(Plugin):
     def write(self, sim):
         if sim.time < self.since:
             return
-        P = sim.particles
-        water = P.fluid_mask()
-        y, m, rho = P.owned("y")[water], P.owned("m")[water], P.owned("rho")[water]
-        side = np.sqrt(m / rho)
-        part_above = np.clip((y[None, :] + 0.5 * side - self.heights[:, None]) / side, 0.0, 1.0)
-        length = sim.case.geometry.length
-        self.weight_above.append(sim.domain.sum(G * (part_above * m).sum(axis=1) / length))
+        self.weight_above.append(sim.probes.weight_above(self.heights, sim.case.geometry.length))
         self.pressure.append(centre_pressure(sim, self.heights))
 
 

@@ -11,7 +11,6 @@ from parsph.solver import Simulation
 
 DX = 0.01
 RHO = 1000.0
-G = 9.81
 
 
 def square_lattice(side=16):
@@ -125,13 +124,8 @@ def mean_pressure_over_weight_above(comm, gradient_correction, spacing=0.005, si
     while sim.time < end - 1e-9:
         sim.step(sim.next_dt())
         if sim.time >= since and sim.step_count % 10 == 0:
-            P = sim.particles
-            water = P.kind[:P.n_owned] == FLUID
-            y, m = P.y[:P.n_owned][water], P.m[:P.n_owned][water]
-            side = np.sqrt(m / P.rho[:P.n_owned][water])
-            above = np.clip((y[None, :] + 0.5 * side - heights[:, None]) / side, 0.0, 1.0)
-            weight = G * (above * m).sum(axis=1) / length
-            ratios.append(sim.probes.interpolate(np.full(2, 0.5 * length), heights, ["p"])[:, 0] / weight)
+            ratios.append(sim.probes.interpolate(np.full(2, 0.5 * length), heights, ["p"])[:, 0]
+                          / sim.probes.weight_above(heights, length))
     return np.mean(ratios, axis=0) - 1.0
 
 
