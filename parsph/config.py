@@ -90,6 +90,13 @@ SCHEMA = {
             choices=("none", "renormalised")),
         Key("initial_pressure", str, "hydrostatic", "", "initial water state: 'hydrostatic' density or 'uniform' rho0",
             choices=("hydrostatic", "uniform")),
+        Key("particle_mass", str, "rho0", "", "each water particle's mass: 'rho0' dx^2 (the paper's), or "
+            "'initial_density' dx^2, its starting density times its lattice cell, so that the volumes m / rho tile "
+            "the water as laid out: with the hydrostatic start's density growing downward, rho0 dx^2 leaves the "
+            "volumes shrinking with depth, an inconsistency of the order of the artificial compressibility "
+            "g (H - y) / c0^2 (0.5 % at the bed) that the still tank's pressure and the shifting both read (README, "
+            "Schemes)",
+            choices=("rho0", "initial_density")),
     ),
     "time": key_table(
         Key("end_time", float, REQUIRED, "s", "simulated time to reach", positive=True),
@@ -328,7 +335,8 @@ def _resolve_gauges(tables, source):
 
 # what [sph] scheme sets, for the keys a case leaves out
 SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted",
-                                   "shifting": "fickian", "gradient_correction": "renormalised"}}
+                                   "shifting": "fickian", "gradient_correction": "renormalised",
+                                   "particle_mass": "initial_density"}}
 
 
 def validate(raw: dict, source: str = "<case>") -> Case:

@@ -43,7 +43,8 @@ def describe(case: Case, bodies: list[str]) -> dict:
 
 def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> ParticleSet:
     """The whole initial particle set: the water lattice (jittered if the case asks; hydrostatic or uniform
-    pressure, with the Tait density of that pressure) and the walls' virtual particles, with global ids."""
+    pressure, with the Tait density of that pressure; mass rho0 dx^2 or that density times dx^2) and the walls'
+    virtual particles, with global ids."""
     dx = case.sph.spacing
     rho0 = case.fluid.rho0
     n_water = len(geo.water_x)
@@ -57,9 +58,10 @@ def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> 
         pressure = rho0 * case.fluid.gravity * (geo.surface_height - water_y)
     else:
         pressure = np.zeros(n_water)
+    density = tait_density(pressure, rho0, b_eos, case.fluid.gamma)
+    mass = density * dx * dx if case.sph.particle_mass == "initial_density" else np.full(n_water, rho0 * dx * dx)
     everything = ParticleSet(n_water)
-    everything.add_owned(x=water_x, y=water_y, rho=tait_density(pressure, rho0, b_eos, case.fluid.gamma), p=pressure,
-                         m=np.full(n_water, rho0 * dx * dx), kind=FLUID, gid=np.arange(n_water))
+    everything.add_owned(x=water_x, y=water_y, rho=density, p=pressure, m=mass, kind=FLUID, gid=np.arange(n_water))
     points, bodies, velocities = walls.virtual_particles(case.virtual_inset)
     everything.add_owned(x=points[:, 0], y=points[:, 1], vx=velocities[:, 0], vy=velocities[:, 1], rho=rho0,
                          m=rho0 * dx * dx, kind=WALL, body=bodies, gid=n_water + np.arange(len(points)))

@@ -202,8 +202,10 @@ def test_the_modern_scheme_sets_density_diffusion_and_the_surface_fitted_wall_un
     from helpers import tank_case
     paper = tank_case()
     assert (paper.sph.scheme, paper.sph.density_diffusion, paper.sph.wall_layout) == ("paper", "none", "paper")
+    assert paper.sph.particle_mass == "rho0"
     modern = tank_case(sph={"spacing": 0.005, "scheme": "modern"})
     assert (modern.sph.density_diffusion, modern.sph.wall_layout) == ("fourtakas", "surface_fitted")
+    assert modern.sph.particle_mass == "initial_density"
     mixed = tank_case(sph={"spacing": 0.005, "scheme": "modern", "density_diffusion": "molteni"})
     assert (mixed.sph.density_diffusion, mixed.sph.wall_layout) == ("molteni", "surface_fitted")
     with pytest.raises(CaseError, match="scheme = 'newest'"):

@@ -1,6 +1,7 @@
 """The geometry declarations: the schema, the checks, the domain box and the description come from each type's own."""
 import dataclasses
 
+import numpy as np
 import pytest
 from helpers import small_flume, tank_case
 
@@ -8,7 +9,9 @@ from parsph import geometry
 from parsph.config import GEOMETRY, CaseError
 from parsph.geometries import GEOMETRIES
 from parsph.geometries.base import no_girder
+from parsph.formulas import tait_coefficient, tait_density
 from parsph.geometries.tank import TANK
+from parsph.particles import FLUID, WALL
 from parsph.plugins import build_outputs, find
 from parsph.walls import Walls
 
@@ -59,3 +62,22 @@ def test_the_forces_output_and_the_girder_follow_the_declaration(tmp_path, monke
     monkeypatch.setitem(GEOMETRIES, "tank", dataclasses.replace(TANK, girder_box=no_girder, loaded_body=no_girder))
     assert find(build_outputs(case, tmp_path, hdf5_mode="gather"), "forces") is None
     assert description_of(case)["girder_box"] is None and description_of(case)["loaded_body"] is None
+
+
+@pytest.mark.parametrize("particle_mass", ["rho0", "initial_density"])
+def test_the_start_s_water_mass_is_rho0_or_its_own_density_times_its_lattice_cell(particle_mass):
+    case = small_flume(sph={"particle_mass": particle_mass})
+    geo = geometry.build(case)
+    walls = Walls(geo.segments, case.sph.spacing)
+    rho0, g, dx = case.fluid.rho0, case.fluid.gravity, case.sph.spacing
+    b_eos = tait_coefficient(rho0, g, case.eos_height, case.fluid.gamma)
+    start = geometry.initial_particles(case, geo, walls, b_eos)
+    kind, y, rho, m = (start.owned(name) for name in ("kind", "y", "rho", "m"))
+    water = kind == FLUID
+    depth = geo.surface_height - y[water]
+    assert rho[water] == pytest.approx(tait_density(rho0 * g * depth, rho0, b_eos, case.fluid.gamma), rel=1e-12)
+    expected = rho[water] if particle_mass == "initial_density" else np.full(np.count_nonzero(water), rho0)
+    assert m[water] == pytest.approx(expected * dx * dx, rel=1e-12)
+    # the bed's water is the densest, 0.5 % above rho0 under the reservoir's 0.15 m: B = 200 rho0 g H / gamma
+    assert rho[water].max() / rho0 - 1.0 == pytest.approx(depth.max() / (200.0 * case.eos_height), rel=0.05)
+    assert np.all(m[kind == WALL] == rho0 * dx * dx)

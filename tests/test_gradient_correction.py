@@ -48,7 +48,11 @@ def pressure_accelerations(x, y, p, renormalise, rho=None):
 # the moment's lattice sums at h = dx for the cubic spline (summed to 5 spacings, a scratch script of session 11):
 # 1.0131 on a square lattice, 0.9783 on a hexagonal one; a linear pressure's gradient reads that much off without
 # the fix
-@pytest.mark.parametrize("lattice, moment", [(square_lattice, 1.0131), (hexagonal_lattice, 0.9783)])
+SQUARE_MOMENT = 1.0131
+HEXAGONAL_MOMENT = 0.9783
+
+
+@pytest.mark.parametrize("lattice, moment", [(square_lattice, SQUARE_MOMENT), (hexagonal_lattice, HEXAGONAL_MOMENT)])
 def test_a_linear_pressure_field_gets_its_exact_gradient_on_either_lattice(lattice, moment):
     x, y = lattice()
     gradient = np.array([300.0, -2000.0])  # Pa/m
@@ -112,11 +116,10 @@ def test_the_corrected_pair_forces_stay_opposite_so_the_waters_momentum_is_kept(
     assert abs(np.sum(mass * ay)) < 1e-12 * np.sum(mass * np.abs(ay))
 
 
-def mean_pressure_over_weight_above(comm, gradient_correction, spacing=0.005, since=0.4, end=0.5):
-    """The modern scheme's still tank: the centre line's pressure over the weight of the water above, mean over
-    [since, end] read every 10 steps, at mid-depth and 0.1 of the depth above the bed."""
-    case = tank_case(sph={"scheme": "modern", "spacing": spacing, "gradient_correction": gradient_correction},
-                     time={"end_time": end})
+def mean_pressure_over_weight_above(comm, spacing=0.005, since=0.4, end=0.5, **sph):
+    """The modern scheme's still tank (with the `sph` keys changed): the centre line's pressure over the weight of
+    the water above, mean over [since, end] read every 10 steps, at mid-depth and 0.1 of the depth above the bed."""
+    case = tank_case(sph={"scheme": "modern", "spacing": spacing, **sph}, time={"end_time": end})
     sim = Simulation(case, comm)
     depth, length = case.geometry.water_height, case.geometry.length
     heights = np.array([0.5, 0.1]) * depth
@@ -130,10 +133,22 @@ def mean_pressure_over_weight_above(comm, gradient_correction, spacing=0.005, si
 
 
 def test_a_still_tank_with_the_renormalised_gradient_carries_the_weight_of_the_water_above(comm):
-    # measured at 5 mm: +0.30 % / +0.35 % (mid-depth / near the bed) with the correction, -0.81 % / -0.73 % without
-    # it (the square lattice's moment, 1.013 at h = dx). What is left with it is the symmetric form's zero-order
-    # term in a weakly compressible column, about g (H - y) / c0^2 of the pressure: 0.25 % at mid-depth here
-    fixed = mean_pressure_over_weight_above(comm, "renormalised")
-    plain = mean_pressure_over_weight_above(comm, "none")
-    assert np.all(np.abs(fixed) < 0.005)
-    assert np.all(plain < -0.005)
+    # measured at 5 mm: -0.02 % / -0.10 % (mid-depth / near the bed) with the correction; without it -1.36 % /
+    # -1.43 %, the square lattice's moment (1.0131 at h = dx, so 1 / M - 1 = -1.29 %) read as it is
+    fixed = mean_pressure_over_weight_above(comm, gradient_correction="renormalised")
+    plain = mean_pressure_over_weight_above(comm, gradient_correction="none")
+    assert np.all(np.abs(fixed) < 0.003)
+    assert plain == pytest.approx(np.full(2, 1.0 / SQUARE_MOMENT - 1.0), abs=0.003)
+
+
+def test_a_still_tank_whose_particle_volumes_tile_the_water_is_hydrostatic_in_the_mean(comm):
+    """Without shifting, which rearranges the start: with mass rho dx^2 the column carries its weight to the acoustic
+    noise; with rho0 dx^2 the volumes m / rho shrink with depth as the hydrostatic density grows, and the pressure
+    reads high by about g (H - y) / c0^2, the artificial compressibility."""
+    # measured at 5 mm: +0.015 % / +0.04 % (mid-depth / near the bed, standard deviations 0.11 % / 0.09 %) with mass
+    # rho dx^2; +0.27 % / +0.49 % with rho0 dx^2, where g (H - y) / c0^2 = (H - y) / 200 H is 0.25 % / 0.45 %
+    tiled = mean_pressure_over_weight_above(comm, shifting="none", particle_mass="initial_density")
+    uniform = mean_pressure_over_weight_above(comm, shifting="none", particle_mass="rho0")
+    compressibility = (1.0 - np.array([0.5, 0.1])) / 200.0
+    assert np.all(np.abs(tiled) < 0.001)
+    assert uniform == pytest.approx(compressibility, abs=0.001)
