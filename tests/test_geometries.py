@@ -7,9 +7,9 @@ from helpers import small_flume, tank_case
 
 from parsph import geometry
 from parsph.config import GEOMETRY, CaseError
+from parsph.formulas import tait_coefficient, tait_density
 from parsph.geometries import GEOMETRIES
 from parsph.geometries.base import no_girder
-from parsph.formulas import tait_coefficient, tait_density
 from parsph.geometries.tank import TANK
 from parsph.particles import FLUID, WALL
 from parsph.plugins import build_outputs, find
