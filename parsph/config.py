@@ -47,6 +47,11 @@ SCHEMA = {
             "to this fraction of a spacing in x and y (seeded by jitter_seed): runs that differ by round-off, for "
             "spread studies", non_negative=True),
         Key("jitter_seed", int, 0, "-", "seed of initial_jitter's random numbers", non_negative=True),
+        Key("packing_iterations", int, 0, "-", "before t = 0, shift the start's water this many times at rest "
+            "(the shifting's rule, no time passing, the start's density reset at each new height), so that a "
+            "slightly jittered start takes the disordered order the shifting leads to: a square lattice rearranges "
+            "under the shifting all at once in the run, and the still water rings (README, Schemes); needs "
+            "initial_jitter, since a lattice whose volumes tile the water does not move", non_negative=True),
         Key("scheme", str, "paper", "", "'paper': the paper's method, every key below at its default; 'modern': "
             "density_diffusion = 'fourtakas', wall_layout = 'surface_fitted', shifting = 'fickian' and "
             "gradient_correction = 'renormalised' unless the case sets them (README, Schemes)",
@@ -380,6 +385,10 @@ def _check_consistency(case, source):
     if not isinstance(dt, str) and dt <= 0:
         raise CaseError(f"{source}: [time] dt = {dt!r}: must be > 0")
     _check_xsph(case, source)
+    if case.sph.packing_iterations and not case.sph.initial_jitter:
+        raise CaseError(f"{source}: [sph] packing_iterations = {case.sph.packing_iterations} without initial_jitter: "
+                        "inside a lattice whose volumes tile the water the particle concentration has no gradient, so "
+                        "packing would move nothing; set initial_jitter (0.05 was measured, README, Schemes)")
     cfl = case.time.courant * case.smoothing_length / case.sound_speed
     if case.fixed_dt is not None and case.fixed_dt > cfl:
         raise CaseError(f"{source}: [time] dt = {case.fixed_dt:g} s breaks the CFL bound (17): "

@@ -41,6 +41,13 @@ def describe(case: Case, bodies: list[str]) -> dict:
             "kinds": dict(KINDS)}
 
 
+def start_pressure(case: Case, y: np.ndarray, surface_height: float) -> np.ndarray:
+    """The start's water pressure at heights y: rho0 g (surface - y) ('hydrostatic') or none ('uniform')."""
+    if case.sph.initial_pressure == "hydrostatic":
+        return case.fluid.rho0 * case.fluid.gravity * (surface_height - y)
+    return np.zeros(len(y))
+
+
 def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> ParticleSet:
     """The whole initial particle set: the water lattice (jittered if the case asks; hydrostatic or uniform
     pressure, with the Tait density of that pressure; mass rho0 dx^2 or that density times dx^2) and the walls'
@@ -54,10 +61,7 @@ def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> 
         jitter = np.random.default_rng(case.sph.jitter_seed).uniform(-1.0, 1.0, (2, n_water))
         water_x = water_x + case.sph.initial_jitter * dx * jitter[0]
         water_y = water_y + case.sph.initial_jitter * dx * jitter[1]
-    if case.sph.initial_pressure == "hydrostatic":
-        pressure = rho0 * case.fluid.gravity * (geo.surface_height - water_y)
-    else:
-        pressure = np.zeros(n_water)
+    pressure = start_pressure(case, water_y, geo.surface_height)
     density = tait_density(pressure, rho0, b_eos, case.fluid.gamma)
     mass = density * dx * dx if case.sph.particle_mass == "initial_density" else np.full(n_water, rho0 * dx * dx)
     everything = ParticleSet(n_water)

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from . import checkpoint, geometry
 from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch
-from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_pressure
+from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_density, tait_pressure
 from .health import BlowUp, blow_up_message, water_extremes
 from .integrator import drift, kick, shift, smooth_velocity
 from .ownership import Redistribution, initial_state
@@ -30,6 +30,9 @@ SHIFT_LIMIT = 0.1
 # particles at the girder without any shift near its corners) and the still water round a submerged girder its
 # calm (lift 1.017 of the buoyancy over 0.4-0.6 s; 1.088 with every shift)
 CORNER_CROWDING = 1.2
+# packing's move per iteration over h^2 grad C: five of the shifting's steps at the CFL bound (5 x A 0.2 x C_cour 0.2),
+# since no time passes; 2000 iterations of the 2.5 mm still tank jittered by 0.05 spacings moved it 0.29 dx rms
+PACKING_LENGTH = 0.2
 
 
 class Simulation:
@@ -74,8 +77,38 @@ class Simulation:
                                              self.domain, self.evaluation.grid, self.timers, state.must_migrate)
         self.walls.move_to(self.time)
         if checkpoint_path is None:
+            if case.sph.packing_iterations:
+                self.pack_start(geo.surface_height)
             # a checkpoint holds the accelerations that drive the next step's first kick; a fresh state has none yet
             self.evaluate()
+
+    def pack_start(self, surface_height: float) -> None:
+        """Shift the start's water at rest [sph] packing_iterations times before t = 0 (README, Schemes).
+
+        A square lattice is the shifting's unstable order: in the run it buckles all at once (at 0.2-0.3 s in the
+        2.5 mm still tank) and the still water rings. Packing lets the shifting rearrange a jittered start first,
+        with no time passing: each iteration moves the water by -PACKING_LENGTH h^2 grad C under the run's limit and
+        thresholds, then puts it back at rest with the start's density at its new height. The masses stay, so the
+        water's mass is kept; the walls stand where they are at t = 0.
+        """
+        s = self.case.sph
+        P = self.particles
+        for iteration in range(s.packing_iterations):
+            self.redistribution.update_domain(P, iteration)
+            self.evaluation.evaluate(P, self.domain)
+            n = P.n_owned
+            shift(n, P.kind, P.x, P.y, P.rho, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift,
+                  PACKING_LENGTH * self.h ** 2, SHIFT_LIMIT * s.spacing, s.shifting_concentration,
+                  self.walls.convex_corners(), SUPPORT * self.h, CORNER_CROWDING)
+            water = P.fluid_mask()
+            pressure = geometry.start_pressure(self.case, P.owned("y")[water], surface_height)
+            P.owned("rho")[water] = tait_density(pressure, self.rho0, self.b_eos, self.gamma)
+            P.owned("vx")[water] = 0.0
+            P.owned("vy")[water] = 0.0
+            drifted = self.domain.max_all([self.domain.drift_outside(P.owned("x"))])[0]
+            self.redistribution.must_migrate |= drifted > self.domain.drift_allowed
+        self.redistribution.must_migrate = True
+        self.redistribution.update_domain(P, 0)
 
     @property
     def time(self) -> float:

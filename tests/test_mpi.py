@@ -69,6 +69,17 @@ def test_the_modern_scheme_gives_the_one_rank_particles_on_two_ranks(tmp_path, s
     assert np.max(np.abs(one["vx"])) > 0.05
 
 
+def test_a_packed_start_is_the_same_on_two_ranks(tmp_path):
+    # packing evaluates, shifts and migrates before t = 0 on every rank's slab, through the halo; then 20 steps
+    packed = merged(DAM_BREAK, sph={"scheme": "modern", "initial_jitter": 0.05, "packing_iterations": 100})
+    one = run_steps(tmp_path, 1, packed, steps=20)
+    two = run_steps(tmp_path, 2, packed, steps=20)
+    assert np.array_equal(one["gid"], two["gid"])
+    for name in ("x", "y", "vx", "vy", "rho"):
+        assert np.max(np.abs(one[name] - two[name])) <= 1e-9 * np.max(np.abs(one[name])), name
+    assert np.max(np.abs(one["vx"])) > 0.01
+
+
 def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
     one, two = one_and_two
     n = len(one["gid"])

@@ -1,10 +1,14 @@
 """Particle shifting: the particle concentration and its gradient from pass 1, and the shift they give."""
 import numpy as np
 import pytest
-from helpers import pass_one_sums
+from helpers import pass_one_sums, tank_case
+from mpi4py import MPI
 
+from parsph.config import CaseError
+from parsph.formulas import tait_density
 from parsph.integrator import shift
 from parsph.particles import FLUID
+from parsph.solver import Simulation
 
 DX = 0.01
 LEAST = 0.98  # the default [sph] shifting_concentration
@@ -102,3 +106,37 @@ def test_near_a_convex_corner_only_a_crowded_particle_is_shifted():
     # without corners the nudged particle is shifted like any other
     free_x, _, _ = shifted(x, y, out, length=0.01 * DX * DX)
     assert free_x[nudged] != x[nudged]
+
+
+def packed_tank(iterations):
+    """A jittered 5 mm still tank after `iterations` of packing: gid, positions, mass, density, velocity, and
+    h |grad C| of the water away from the walls and the surface (by gid)."""
+    case = tank_case(sph={"scheme": "modern", "spacing": 0.005, "initial_jitter": 0.05,
+                          "packing_iterations": iterations}, time={"end_time": 0.1})
+    sim = Simulation(case, MPI.COMM_SELF)
+    P = sim.particles
+    water = P.fluid_mask()
+    order = np.argsort(P.owned("gid")[water])
+    fields = {name: P.owned(name)[water][order] for name in ("x", "y", "m", "rho", "vx", "vy", "grad_c_x", "grad_c_y")}
+    inside = (fields["x"] > 0.03) & (fields["x"] < 0.17) & (fields["y"] > 0.02) & (fields["y"] < 0.08)
+    fields["disorder"] = np.hypot(fields["grad_c_x"], fields["grad_c_y"])[inside] * sim.h
+    depth = case.geometry.water_height - fields["y"]
+    fields["start_density"] = tait_density(case.fluid.rho0 * case.fluid.gravity * depth, sim.rho0, sim.b_eos,
+                                           case.fluid.gamma)
+    return fields
+
+
+def test_packing_evens_out_a_jittered_start_at_rest_and_keeps_every_particle_s_mass():
+    # measured: interior h |grad C| 0.063 jittered, 0.0024 after 300 iterations (0.0030 after 100, 0.0011 after 1000)
+    jittered, packed = packed_tank(0), packed_tank(300)
+    assert np.mean(packed["disorder"]) < 0.1 * np.mean(jittered["disorder"])
+    moved = np.sqrt(np.mean((packed["x"] - jittered["x"]) ** 2 + (packed["y"] - jittered["y"]) ** 2)) / 0.005
+    assert moved > 0.05
+    assert np.array_equal(packed["m"], jittered["m"])
+    assert np.all(packed["vx"] == 0.0) and np.all(packed["vy"] == 0.0)
+    assert packed["rho"] == pytest.approx(packed["start_density"], rel=1e-12)
+
+
+def test_packing_a_start_that_has_not_been_jittered_is_refused():
+    with pytest.raises(CaseError, match="packing_iterations = 10 without initial_jitter"):
+        tank_case(sph={"scheme": "modern", "spacing": 0.005, "packing_iterations": 10})
