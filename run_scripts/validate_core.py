@@ -7,7 +7,8 @@ Usage: python run_scripts/validate_core.py [--out DIR] [--columns 20 40 80] [--x
                                            [--schemes paper modern] [--set SECTION.KEY=VALUE ...]
 (`--xsph` sets [sph] xsph for every case: the paper's velocity smoothing, the default, or Monaghan's form. Every
 check runs each of `--schemes` side by side: "paper" with the wall layouts named in each check, "modern" with
-its own, surface-fitted walls, Fourtakas density diffusion and particle shifting.)
+its own, surface-fitted walls, Fourtakas density diffusion, particle shifting, the gradient correction and the
+start's mass rho dx^2.)
 """
 import argparse
 import math
