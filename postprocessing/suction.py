@@ -9,7 +9,8 @@ underside pressure, the mean over the probes that are wet and the lowest probe, 
 (the raw probes ring at the artificial sound speed). Printed per run: the bore's arrival (plot_forces), the
 smallest 0.1 s lift within --after seconds of it and whether it is negative, the smallest 10 ms underside
 pressure (mean and lowest probe), the share of the probe samples after impact below zero, and the noise of the
-raw forces after impact: the standard deviation of Fx and Fy about their 0.1 s averages.
+raw forces after impact: the standard deviation of Fx and Fy about their 0.1 s averages. A run without the
+array (the eps study's, from before the girder cases had one) is drawn and printed by its lift alone.
 The paper's finding 4 (docs/reference/SPEC.md): in the experiment the lift turns negative right after impact,
 suction under the girder, which the paper's SPH did not capture.
 """
@@ -38,28 +39,33 @@ def read_array(run_dir, name):
 
 
 def summarise(run_dir, array="underside", after=0.3):
-    """The lift and underside pressure measures of one run (module docstring)."""
+    """The lift and underside pressure measures of one run (module docstring); a run without the array (from
+    before the girder cases had one) gives its lift and force noise alone, "tp" None."""
     t, fx, fy = read_forces(run_dir)
     lift = centred_average(t, fy, 0.1)
     impact = impact_time(t, fx)
-    tp, p = read_array(run_dir, array)
+    row = {"run": Path(run_dir).name, "impact_s": impact, "t": t, "fy": fy, "lift": lift, "tp": None}
+    if impact is not None:
+        soon = (t >= impact) & (t <= impact + after)
+        i = np.flatnonzero(soon)[np.argmin(lift[soon])]
+        row.update(lift_min_after=float(lift[i]), lift_min_after_t=float(t[i]),
+                   drag_noise=float(np.std((fx - centred_average(t, fx, 0.1))[t >= impact])),
+                   lift_noise=float(np.std((fy - lift)[t >= impact])))
+    try:
+        tp, p = read_array(run_dir, array)
+    except KeyError:
+        return row
     wet = np.isfinite(p)
     mean = np.where(wet.any(axis=1), np.nansum(p, axis=1) / np.maximum(wet.sum(axis=1), 1), 0.0)
     lowest = np.where(wet.any(axis=1), np.nanmin(np.where(wet, p, np.inf), axis=1), 0.0)
     mean_avg, lowest_avg = centred_average(tp, mean, PRESSURE_WINDOW), centred_average(tp, lowest, PRESSURE_WINDOW)
-    row = {"run": Path(run_dir).name, "impact_s": impact, "t": t, "fy": fy, "lift": lift, "tp": tp,
-           "p_mean": mean_avg, "p_lowest": lowest_avg}
+    row.update(tp=tp, p_mean=mean_avg, p_lowest=lowest_avg)
     if impact is None:
         return row
-    soon = (t >= impact) & (t <= impact + after)
     later = tp >= impact
-    i = np.flatnonzero(soon)[np.argmin(lift[soon])]
-    row.update(lift_min_after=float(lift[i]), lift_min_after_t=float(t[i]),
-               p_mean_min=float(mean_avg[later].min()), p_mean_min_t=float(tp[later][np.argmin(mean_avg[later])]),
+    row.update(p_mean_min=float(mean_avg[later].min()), p_mean_min_t=float(tp[later][np.argmin(mean_avg[later])]),
                p_lowest_min=float(lowest_avg[later].min()),
-               below_zero=float(np.mean(p[later][wet[later]] < 0.0)) if wet[later].any() else float("nan"),
-               drag_noise=float(np.std((fx - centred_average(t, fx, 0.1))[t >= impact])),
-               lift_noise=float(np.std((fy - lift)[t >= impact])))
+               below_zero=float(np.mean(p[later][wet[later]] < 0.0)) if wet[later].any() else float("nan"))
     return row
 
 
@@ -69,8 +75,9 @@ def plot(rows, labels, out):
         colour = f"C{k}"
         top.plot(row["t"], row["fy"], color=colour, lw=0.3, alpha=0.3)
         top.plot(row["t"], row["lift"], color=colour, lw=1.5, label=f"{label}, 0.1 s average")
-        bottom.plot(row["tp"], row["p_mean"], color=colour, lw=1.2, label=f"{label}: mean of the wet probes")
-        bottom.plot(row["tp"], row["p_lowest"], color=colour, lw=0.7, ls="--", label=f"{label}: lowest probe")
+        if row["tp"] is not None:
+            bottom.plot(row["tp"], row["p_mean"], color=colour, lw=1.2, label=f"{label}: mean of the wet probes")
+            bottom.plot(row["tp"], row["p_lowest"], color=colour, lw=0.7, ls="--", label=f"{label}: lowest probe")
         if row["impact_s"] is not None:
             for ax in (top, bottom):
                 ax.axvline(row["impact_s"], color=colour, ls=":", lw=0.8)
@@ -105,13 +112,16 @@ def main(argv=None):
         if row["impact_s"] is None:
             print(f"{row['run']}: no bore arrival")
             continue
+        underside = (f"no pressure array {args.array!r}" if row["tp"] is None else
+                     f"underside pressure ({PRESSURE_WINDOW * 1e3:g} ms): mean of the probes down to "
+                     f"{row['p_mean_min']:.0f} Pa at {row['p_mean_min_t']:.3f} s, lowest probe down to "
+                     f"{row['p_lowest_min']:.0f} Pa; {100 * row['below_zero']:.1f} % of the wet samples after impact "
+                     "below zero")
         print(f"{row['run']}: impact {row['impact_s']:.3f} s; lift minimum (0.1 s) within {args.after:g} s "
               f"{row['lift_min_after']:.1f} N/m at {row['lift_min_after_t']:.3f} s "
-              f"({'negative: suction' if row['lift_min_after'] < 0 else 'not negative'}); underside pressure "
-              f"({PRESSURE_WINDOW * 1e3:g} ms): mean of the probes down to {row['p_mean_min']:.0f} Pa at "
-              f"{row['p_mean_min_t']:.3f} s, lowest probe down to {row['p_lowest_min']:.0f} Pa; "
-              f"{100 * row['below_zero']:.1f} % of the wet samples after impact below zero; raw force noise after "
-              f"impact (std about the 0.1 s average): Fx {row['drag_noise']:.1f}, Fy {row['lift_noise']:.1f} N/m")
+              f"({'negative: suction' if row['lift_min_after'] < 0 else 'not negative'}); {underside}; raw force "
+              f"noise after impact (std about the 0.1 s average): Fx {row['drag_noise']:.1f}, "
+              f"Fy {row['lift_noise']:.1f} N/m")
 
 
 if __name__ == "__main__":

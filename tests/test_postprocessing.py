@@ -430,6 +430,12 @@ def test_suction_reads_the_lift_and_the_underside_pressure_of_the_run(run_dir, t
     out = tmp_path / "lift.png"
     suction.main([str(run_dir), str(run_dir), "--array", "under", "--out", str(out)])
     assert Image.open(out).size[0] > 500
+    # a run from before the girder cases had the array is read and drawn by its lift alone
+    bare = suction.summarise(run_dir, "missing", after=0.3)
+    assert bare["tp"] is None and "p_mean_min" not in bare
+    assert (bare["lift_min_after"], bare["drag_noise"]) == (row["lift_min_after"], row["drag_noise"])
+    suction.main([str(run_dir), str(run_dir), "--array", "missing", "--out", str(tmp_path / "bare.png")])
+    assert Image.open(tmp_path / "bare.png").size[0] > 500
 
 
 def test_stacked_particles_are_those_within_the_radius_of_another_and_a_run_is_counted_per_file(run_dir, capsys):
