@@ -41,11 +41,14 @@ def describe(case: Case, bodies: list[str]) -> dict:
             "kinds": dict(KINDS)}
 
 
-def start_pressure(case: Case, y: np.ndarray, surface_height: float) -> np.ndarray:
-    """The start's water pressure at heights y: rho0 g (surface - y) ('hydrostatic') or none ('uniform')."""
+def start_state(case: Case, y: np.ndarray, surface_height: float, b_eos: float) -> tuple[np.ndarray, np.ndarray]:
+    """The start's water pressure and density at heights y: rho0 g (surface - y) ('hydrostatic') or none
+    ('uniform'), and the Tait density of that pressure."""
     if case.sph.initial_pressure == "hydrostatic":
-        return case.fluid.rho0 * case.fluid.gravity * (surface_height - y)
-    return np.zeros(len(y))
+        pressure = case.fluid.rho0 * case.fluid.gravity * (surface_height - y)
+    else:
+        pressure = np.zeros(len(y))
+    return pressure, tait_density(pressure, case.fluid.rho0, b_eos, case.fluid.gamma)
 
 
 def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> ParticleSet:
@@ -61,8 +64,7 @@ def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> 
         jitter = np.random.default_rng(case.sph.jitter_seed).uniform(-1.0, 1.0, (2, n_water))
         water_x = water_x + case.sph.initial_jitter * dx * jitter[0]
         water_y = water_y + case.sph.initial_jitter * dx * jitter[1]
-    pressure = start_pressure(case, water_y, geo.surface_height)
-    density = tait_density(pressure, rho0, b_eos, case.fluid.gamma)
+    pressure, density = start_state(case, water_y, geo.surface_height, b_eos)
     mass = density * dx * dx if case.sph.particle_mass == "initial_density" else np.full(n_water, rho0 * dx * dx)
     everything = ParticleSet(n_water)
     everything.add_owned(x=water_x, y=water_y, rho=density, p=pressure, m=mass, kind=FLUID, gid=np.arange(n_water))

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from . import checkpoint, geometry
 from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch
-from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_density, tait_pressure
+from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_pressure
 from .health import BlowUp, blow_up_message, water_extremes
 from .integrator import drift, kick, shift, smooth_velocity
 from .ownership import Redistribution, initial_state
@@ -96,19 +96,24 @@ class Simulation:
         for iteration in range(s.packing_iterations):
             self.redistribution.update_domain(P, iteration)
             self.evaluation.evaluate(P, self.domain)
-            n = P.n_owned
-            shift(n, P.kind, P.x, P.y, P.rho, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift,
-                  PACKING_LENGTH * self.h ** 2, SHIFT_LIMIT * s.spacing, s.shifting_concentration,
-                  self.walls.convex_corners(), SUPPORT * self.h, CORNER_CROWDING)
+            self.shift_water(P.rho, PACKING_LENGTH * self.h ** 2)
             water = P.fluid_mask()
-            pressure = geometry.start_pressure(self.case, P.owned("y")[water], surface_height)
-            P.owned("rho")[water] = tait_density(pressure, self.rho0, self.b_eos, self.gamma)
+            P.owned("rho")[water] = geometry.start_state(self.case, P.owned("y")[water], surface_height, self.b_eos)[1]
             P.owned("vx")[water] = 0.0
             P.owned("vy")[water] = 0.0
             drifted = self.domain.max_all([self.domain.drift_outside(P.owned("x"))])[0]
             self.redistribution.must_migrate |= drifted > self.domain.drift_allowed
         self.redistribution.must_migrate = True
         self.redistribution.update_domain(P, 0)
+
+    def shift_water(self, rho, length: float) -> None:
+        """Move the owned water by -length grad C (integrator.shift), with the case's thresholds and the corner rule;
+        `rho` takes each moved particle's density change."""
+        s = self.case.sph
+        P = self.particles
+        shift(P.n_owned, P.kind, P.x, P.y, rho, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, length,
+              SHIFT_LIMIT * s.spacing, s.shifting_concentration, self.walls.convex_corners(), SUPPORT * self.h,
+              CORNER_CROWDING)
 
     @property
     def time(self) -> float:
@@ -139,9 +144,7 @@ class Simulation:
             kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
             drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, 0.0 if smoothing else eps, dt)
             if s.shifting == "fickian":
-                shift(n, P.kind, P.x, P.y, rho_half, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift,
-                      s.shifting_coefficient * self.h * self.case.sound_speed * dt, SHIFT_LIMIT * s.spacing,
-                      s.shifting_concentration, self.walls.convex_corners(), SUPPORT * self.h, CORNER_CROWDING)
+                self.shift_water(rho_half, s.shifting_coefficient * self.h * self.case.sound_speed * dt)
             kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
         self.counters.time += dt
         self.walls.move_to(self.time)
