@@ -8,7 +8,7 @@ import numpy as np
 from .formulas import tait_density
 from .geometries import geometry_type
 from .geometries.base import Box, Geometry
-from .particles import FLUID, GHOST, WALL, ParticleSet
+from .particles import FLUID, GHOST, WALL, ParticleSet, outside_box
 
 if TYPE_CHECKING:
     from .config import Case
@@ -51,10 +51,11 @@ def start_state(case: Case, y: np.ndarray, surface_height: float, b_eos: float) 
     return pressure, tait_density(pressure, case.fluid.rho0, b_eos, case.fluid.gamma)
 
 
-def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> ParticleSet:
-    """The whole initial particle set: the water lattice (jittered if the case asks; hydrostatic or uniform
-    pressure, with the Tait density of that pressure; mass rho0 dx^2 or that density times dx^2) and the walls'
-    virtual particles, with global ids."""
+def initial_columns(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> dict[str, np.ndarray]:
+    """The whole initial particle set as columns of ParticleSet fields, one row a particle: the water lattice
+    (jittered if the case asks; hydrostatic or uniform pressure, with the Tait density of that pressure; mass
+    rho0 dx^2 or that density times dx^2), then the walls' virtual particles, with global ids. Every rank builds the
+    same columns; a rank's ParticleSet then takes its own rows of them (ParticleSet.of_rows)."""
     dx = case.sph.spacing
     rho0 = case.fluid.rho0
     n_water = len(geo.water_x)
@@ -66,13 +67,25 @@ def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> 
         water_y = water_y + case.sph.initial_jitter * dx * jitter[1]
     pressure, density = start_state(case, water_y, geo.surface_height, b_eos)
     mass = density * dx * dx if case.sph.particle_mass == "initial_density" else np.full(n_water, rho0 * dx * dx)
-    everything = ParticleSet(n_water)
-    everything.add_owned(x=water_x, y=water_y, rho=density, p=pressure, m=mass, kind=FLUID, gid=np.arange(n_water))
     points, bodies, velocities = walls.virtual_particles(case.virtual_inset)
-    everything.add_owned(x=points[:, 0], y=points[:, 1], vx=velocities[:, 0], vy=velocities[:, 1], rho=rho0,
-                         m=rho0 * dx * dx, kind=WALL, body=bodies, gid=n_water + np.arange(len(points)))
+    n_wall = len(points)
+    columns = {
+        "x": np.concatenate([water_x, points[:, 0]]), "y": np.concatenate([water_y, points[:, 1]]),
+        "vx": np.concatenate([np.zeros(n_water), velocities[:, 0]]),
+        "vy": np.concatenate([np.zeros(n_water), velocities[:, 1]]),
+        "rho": np.concatenate([density, np.full(n_wall, rho0)]), "p": np.concatenate([pressure, np.zeros(n_wall)]),
+        "m": np.concatenate([mass, np.full(n_wall, rho0 * dx * dx)]),
+        "kind": np.concatenate([np.full(n_water, FLUID, np.int8), np.full(n_wall, WALL, np.int8)]),
+        "body": np.concatenate([np.zeros(n_water, np.int16), np.asarray(bodies, np.int16)]),
+        "gid": np.arange(n_water + n_wall),
+    }
     box = domain_box(case)
-    outside = everything.water_outside(box)
+    outside = outside_box(water_x, water_y, box)
     if np.any(outside):
         raise ValueError(f"{np.count_nonzero(outside)} water particles start outside the domain box {box}")
-    return everything
+    return columns
+
+
+def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> ParticleSet:
+    """The whole initial particle set (initial_columns) as one ParticleSet."""
+    return ParticleSet.of_rows(initial_columns(case, geo, walls, b_eos))

@@ -3,7 +3,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .particles import WALL
+from .particles import FLUID, WALL
 
 PER_RANK = {"over_ranks": "sum"}  # a rank's own share: a checkpoint holds the sum over ranks, rank 0 takes it back
 
@@ -21,10 +21,10 @@ class ParticleLedger:
     n_lost: int = field(default=0, metadata=PER_RANK)  # water that left the domain box (also in n_removed)
 
     @classmethod
-    def of_initial_set(cls, particles):
-        """The ledger of a whole initial particle set, before any rank keeps its own slab of it."""
-        return cls(int(np.count_nonzero(particles.fluid_mask())), particles.n_owned,
-                   float(np.sum(particles.owned("gid"), dtype=np.float64)))
+    def of_initial_set(cls, kind, gid):
+        """The ledger of a whole initial particle set, from its kinds and global ids, before any rank keeps its own
+        slab of it."""
+        return cls(int(np.count_nonzero(kind == FLUID)), len(gid), float(np.sum(gid, dtype=np.float64)))
 
     def remove_escaped(self, particles, box, virtual_limits):
         """Drop the water that left the domain box (lost) and the virtual particles risen above their body's

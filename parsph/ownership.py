@@ -8,7 +8,7 @@ import numpy as np
 from . import geometry
 from .checkpoint import RunCounters, RunState
 from .ledger import ParticleLedger
-from .particles import WALL
+from .particles import WALL, ParticleSet
 
 if TYPE_CHECKING:
     from .config import Case
@@ -16,7 +16,6 @@ if TYPE_CHECKING:
     from .evaluation import PhaseTimers
     from .geometries.base import Box, Geometry
     from .neighbours import CellGrid
-    from .particles import ParticleSet
     from .walls import Walls
 
 # steps between reorderings of the owned rows by cell: in 10 steps a particle moves a small fraction of a cell,
@@ -27,13 +26,13 @@ SORT_INTERVAL = 10
 def initial_state(case: Case, geo: Geometry, walls: Walls, b_eos: float, domain: Domain) -> RunState:
     """The state a run starts from without a checkpoint: this rank's slab of the case's initial particles (the
     cuts balanced over them), zero counters and the ledger of the whole initial set; migration is due."""
-    everything = geometry.initial_particles(case, geo, walls, b_eos)
-    ledger = ParticleLedger.of_initial_set(everything)
-    x = everything.owned("x")
-    domain.balance_cuts(x, everything.owned("kind"))
-    # every rank builds the whole initial set (cheap, deterministic) and keeps its own slab of it
-    everything.keep_owned(domain.owner(x) == domain.rank)
-    return RunState(everything, RunCounters(), ledger, plugin_states={}, must_migrate=True)
+    everything = geometry.initial_columns(case, geo, walls, b_eos)
+    ledger = ParticleLedger.of_initial_set(everything["kind"], everything["gid"])
+    x = everything["x"]
+    domain.balance_cuts(x, everything["kind"])
+    # every rank builds the whole initial set's columns (cheap, deterministic) and makes particles of its own slab
+    mine = ParticleSet.of_rows(everything, domain.owner(x) == domain.rank)
+    return RunState(mine, RunCounters(), ledger, plugin_states={}, must_migrate=True)
 
 
 class Redistribution:

@@ -96,6 +96,17 @@ class ParticleSet:
         self.n_halo = 0
         self.n_ghost = 0
 
+    @classmethod
+    def of_rows(cls, columns, rows=None):
+        """Owned particles from columns of fields (missing fields zero): every row, or those where the mask `rows`
+        is true, in order. The arrays hold those rows and a quarter more, as room for particles migrating in: a
+        rank's set sized for the whole initial set kept each of P ranks as large as one rank's."""
+        if rows is not None:
+            columns = {name: column[rows] for name, column in columns.items()}
+        particles = cls(len(columns["x"]) * 5 // 4)
+        particles.add_owned(**columns)
+        return particles
+
     @property
     def n_total(self):
         return self.n_owned + self.n_halo + self.n_ghost
@@ -130,9 +141,7 @@ class ParticleSet:
 
     def water_outside(self, box):
         """The owned water rows outside the box (x_min, x_max, y_min, y_max)."""
-        x, y = self.owned("x"), self.owned("y")
-        x_min, x_max, y_min, y_max = box
-        return ((x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)) & self.fluid_mask()
+        return outside_box(self.owned("x"), self.owned("y"), box) & self.fluid_mask()
 
     def keep_owned(self, keep):
         """Keep only the owned rows where `keep` is true (in order); drops halo and ghost rows."""
@@ -156,6 +165,12 @@ class ParticleSet:
                 buffer = scratch[array.dtype] = np.empty(max(n, 16) * 5 // 4, array.dtype)
             gather(array, order, n, buffer)
             array[:n] = buffer[:n]
+
+
+def outside_box(x, y, box):
+    """Where the points lie outside the box (x_min, x_max, y_min, y_max)."""
+    x_min, x_max, y_min, y_max = box
+    return (x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)
 
 
 @numba.njit(parallel=True, cache=True)

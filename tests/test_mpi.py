@@ -89,6 +89,16 @@ def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
     assert two["m"].sum() == one["m"].sum()
 
 
+def test_each_rank_starts_with_arrays_for_its_own_slab_not_for_the_whole_set(one_and_two):
+    # every rank builds the whole initial set's columns but keeps arrays for its own rows only (and a quarter more
+    # for migration): arrays for the whole set on every rank would make P ranks use P times one rank's memory
+    one, two = one_and_two
+    whole = one["capacities"][0]
+    assert whole == len(one["gid"]) * 5 // 4
+    assert two["capacities"].sum() <= 1.02 * whole
+    assert two["capacities"].max() <= 0.6 * whole
+
+
 def test_rebalancing_keeps_the_busiest_rank_within_10_percent_of_the_mean(one_and_two):
     _, two = one_and_two
     after_rebalance = two["ratios"][::20]  # rebalanced at steps 0, 20, 40, ... (the ratio of the step after)

@@ -19,6 +19,7 @@ def main():
     comm = MPI.COMM_WORLD
     configure_threads(comm)
     sim = Simulation(validate(raw), comm)
+    capacities = comm.allgather(sim.particles.capacity)  # rows each rank's arrays hold at the start
     forces, ratios, counts = [], [], []
     for _ in range(steps):
         sim.step(sim.next_dt())
@@ -31,8 +32,8 @@ def main():
     if comm.Get_rank() == 0:
         state = {name: np.concatenate([g[name] for g in gathered]) for name in names}
         order = np.argsort(state["gid"])
-        np.savez(sys.argv[3], forces=np.array(forces), ratios=np.array(ratios), counts=np.array(counts),
-                 time=sim.time, **{name: value[order] for name, value in state.items()})
+        np.savez(sys.argv[3], forces=np.array(forces), capacities=np.array(capacities), ratios=np.array(ratios),
+                 counts=np.array(counts), time=sim.time, **{name: value[order] for name, value in state.items()})
 
 
 if __name__ == "__main__":
