@@ -433,7 +433,7 @@ def _check_xsph(case, source):
                         "velocity smoothing would replace the flow, not smooth it")
 
 
-# bytes per particle to plan with: the benchmark's peak is 470-850 B per particle summed over ranks (README,
+# bytes per particle to plan with: the benchmark's peak is 500-890 B per particle summed over ranks (README,
 # Performance), and a rank holds halo and ghost rows on top of its own
 BYTES_PER_PARTICLE = 1024
 
