@@ -90,8 +90,11 @@ def plot(rows, labels, out):
     bottom.set_ylabel(f"underside pressure, {PRESSURE_WINDOW * 1e3:g} ms mean [Pa]")
     bottom.set_xlabel("t [s] after the gate starts to lift")
     top.set_title("Lift on the girder (raw: thin) and the pressure under it; dotted: bore arrival", fontsize=10)
+    if all(row["tp"] is None for row in rows):
+        bottom.text(0.5, 0.5, "no underside pressure_array in these runs", transform=bottom.transAxes, ha="center")
     for ax in (top, bottom):
-        ax.legend(fontsize=7, loc="upper left")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="upper left")
         ax.grid(alpha=0.3)
     return save_figure(fig, out)
 
