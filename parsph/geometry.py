@@ -51,13 +51,11 @@ def start_state(case: Case, y: np.ndarray, surface_height: float, b_eos: float) 
     return pressure, tait_density(pressure, case.fluid.rho0, b_eos, case.fluid.gamma)
 
 
-def initial_columns(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> dict[str, np.ndarray]:
-    """The whole initial particle set as columns of ParticleSet fields, one row a particle: the water lattice
-    (jittered if the case asks; hydrostatic or uniform pressure, with the Tait density of that pressure; mass
-    rho0 dx^2 or that density times dx^2), then the walls' virtual particles, with global ids. Every rank builds the
-    same columns; a rank's ParticleSet then takes its own rows of them (ParticleSet.of_rows)."""
+def initial_positions(case: Case, geo: Geometry, walls: Walls) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x, y and kind of the whole initial particle set, a row a particle and its row its global id: the water
+    lattice (jittered if the case asks), then the walls' virtual particles. Every rank lays out the same set, and
+    builds the rest of the fields for its own rows only (initial_columns)."""
     dx = case.sph.spacing
-    rho0 = case.fluid.rho0
     n_water = len(geo.water_x)
     water_x, water_y = geo.water_x, geo.water_y
     if case.sph.initial_jitter:
@@ -65,25 +63,42 @@ def initial_columns(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> di
         jitter = np.random.default_rng(case.sph.jitter_seed).uniform(-1.0, 1.0, (2, n_water))
         water_x = water_x + case.sph.initial_jitter * dx * jitter[0]
         water_y = water_y + case.sph.initial_jitter * dx * jitter[1]
-    pressure, density = start_state(case, water_y, geo.surface_height, b_eos)
-    mass = density * dx * dx if case.sph.particle_mass == "initial_density" else np.full(n_water, rho0 * dx * dx)
-    points, bodies, velocities = walls.virtual_particles(case.virtual_inset)
-    n_wall = len(points)
-    columns = {
-        "x": np.concatenate([water_x, points[:, 0]]), "y": np.concatenate([water_y, points[:, 1]]),
-        "vx": np.concatenate([np.zeros(n_water), velocities[:, 0]]),
-        "vy": np.concatenate([np.zeros(n_water), velocities[:, 1]]),
-        "rho": np.concatenate([density, np.full(n_wall, rho0)]), "p": np.concatenate([pressure, np.zeros(n_wall)]),
-        "m": np.concatenate([mass, np.full(n_wall, rho0 * dx * dx)]),
-        "kind": np.concatenate([np.full(n_water, FLUID, np.int8), np.full(n_wall, WALL, np.int8)]),
-        "body": np.concatenate([np.zeros(n_water, np.int16), np.asarray(bodies, np.int16)]),
-        "gid": np.arange(n_water + n_wall),
-    }
     box = domain_box(case)
     outside = outside_box(water_x, water_y, box)
     if np.any(outside):
         raise ValueError(f"{np.count_nonzero(outside)} water particles start outside the domain box {box}")
-    return columns
+    points = walls.virtual_particles(case.virtual_inset)[0]
+    kind = np.concatenate([np.full(n_water, FLUID, np.int8), np.full(len(points), WALL, np.int8)])
+    return np.concatenate([water_x, points[:, 0]]), np.concatenate([water_y, points[:, 1]]), kind
+
+
+def initial_columns(case: Case, geo: Geometry, walls: Walls, b_eos: float, positions=None,
+                    rows=None) -> dict[str, np.ndarray]:
+    """Columns of ParticleSet fields for the rows of initial_positions' set (given, or laid out here) where the
+    mask `rows` is true, or for every row: the water at rest with hydrostatic or uniform pressure, the Tait
+    density of that pressure and the mass rho0 dx^2 or that density times dx^2; the walls' virtual particles with
+    their bodies' velocities; global ids."""
+    dx = case.sph.spacing
+    rho0 = case.fluid.rho0
+    x, y, kind = positions if positions is not None else initial_positions(case, geo, walls)
+    gid = np.arange(len(x)) if rows is None else np.flatnonzero(rows)
+    x, y, kind = x[gid], y[gid], kind[gid]
+    water = kind == FLUID
+    pressure, density = start_state(case, y[water], geo.surface_height, b_eos)
+    rho = np.full(len(gid), rho0)
+    rho[water] = density
+    p = np.zeros(len(gid))
+    p[water] = pressure
+    m = np.full(len(gid), rho0 * dx * dx)
+    if case.sph.particle_mass == "initial_density":
+        m[water] = density * dx * dx
+    _, bodies, velocities = walls.virtual_particles(case.virtual_inset)
+    wall_row = gid[~water] - len(geo.water_x)
+    vx, vy, body = np.zeros(len(gid)), np.zeros(len(gid)), np.zeros(len(gid), np.int16)
+    vx[~water] = velocities[wall_row, 0]
+    vy[~water] = velocities[wall_row, 1]
+    body[~water] = np.asarray(bodies)[wall_row]
+    return {"x": x, "y": y, "vx": vx, "vy": vy, "rho": rho, "p": p, "m": m, "kind": kind, "body": body, "gid": gid}
 
 
 def initial_particles(case: Case, geo: Geometry, walls: Walls, b_eos: float) -> ParticleSet:

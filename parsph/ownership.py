@@ -26,13 +26,13 @@ SORT_INTERVAL = 10
 def initial_state(case: Case, geo: Geometry, walls: Walls, b_eos: float, domain: Domain) -> RunState:
     """The state a run starts from without a checkpoint: this rank's slab of the case's initial particles (the
     cuts balanced over them), zero counters and the ledger of the whole initial set; migration is due."""
-    everything = geometry.initial_columns(case, geo, walls, b_eos)
-    ledger = ParticleLedger.of_initial_set(everything["kind"], everything["gid"])
-    x = everything["x"]
-    domain.balance_cuts(x, everything["kind"])
-    # every rank builds the whole initial set's columns (cheap, deterministic) and makes particles of its own slab
-    mine = ParticleSet.of_rows(everything, domain.owner(x) == domain.rank)
-    return RunState(mine, RunCounters(), ledger, plugin_states={}, must_migrate=True)
+    positions = geometry.initial_positions(case, geo, walls)
+    x, _, kind = positions
+    ledger = ParticleLedger.of_initial_set(kind, np.arange(len(x)))
+    domain.balance_cuts(x, kind)
+    # every rank lays out the whole initial set (cheap, deterministic) and builds the particles of its own slab
+    mine = geometry.initial_columns(case, geo, walls, b_eos, positions, domain.owner(x) == domain.rank)
+    return RunState(ParticleSet.of_rows(mine), RunCounters(), ledger, plugin_states={}, must_migrate=True)
 
 
 class Redistribution:

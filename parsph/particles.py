@@ -97,12 +97,10 @@ class ParticleSet:
         self.n_ghost = 0
 
     @classmethod
-    def of_rows(cls, columns, rows=None):
-        """Owned particles from columns of fields (missing fields zero): every row, or those where the mask `rows`
-        is true, in order. The arrays hold those rows and a quarter more, as room for particles migrating in: a
-        rank's set sized for the whole initial set kept each of P ranks as large as one rank's."""
-        if rows is not None:
-            columns = {name: column[rows] for name, column in columns.items()}
+    def of_rows(cls, columns):
+        """Owned particles from columns of fields (missing fields zero), in order. The arrays hold those rows and a
+        quarter more, as room for particles migrating in: a rank's set sized for the whole initial set kept each of
+        P ranks as large as one rank's."""
         particles = cls(len(columns["x"]) * 5 // 4)
         particles.add_owned(**columns)
         return particles
