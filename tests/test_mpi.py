@@ -90,7 +90,7 @@ def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
 
 
 def test_each_rank_starts_with_arrays_for_its_own_slab_not_for_the_whole_set(one_and_two):
-    # every rank builds the whole initial set's columns but keeps arrays for its own rows only (and a quarter more
+    # every rank lays out the whole initial set but builds arrays for its own rows only (and a quarter more
     # for migration): arrays for the whole set on every rank would make P ranks use P times one rank's memory
     one, two = one_and_two
     whole = one["capacities"][0]
