@@ -16,7 +16,9 @@ files (the same arrays); that is also what happens when the run has no particles
 Reads only the run's output files.
 
 Tested with Debian's ParaView 5.11 (pvbatch), which renders through X only: on a headless machine run
-it under xvfb-run (as the tests do), or use a ParaView built with EGL/OSMesa.
+it under xvfb-run -a -s "-noreset -screen 0 1280x1024x24" (the tests use an Xvfb -noreset of their own: pvbatch
+connects more than once, and a server that resets between the connections drops the later one), or use a
+ParaView built with EGL/OSMesa.
 """
 import argparse
 import os

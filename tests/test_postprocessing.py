@@ -7,6 +7,7 @@ import json
 import math
 import os
 import re
+import select
 import shutil
 import subprocess
 import sys
@@ -318,23 +319,47 @@ def test_paraview_reads_the_pvd_series_and_selects_the_water(run_dir):
     assert [t for t, _ in counts] == pytest.approx([t for t, _ in expected], abs=1e-9)  # .pvd times are rounded
 
 
-XVFB_RUN = shutil.which("xvfb-run", path="/usr/bin:/bin")
+XVFB = shutil.which("Xvfb", path="/usr/bin:/bin")
 
 
-@pytest.mark.skipif(PVBATCH is None or not (os.environ.get("DISPLAY") or XVFB_RUN),
-                    reason="needs ParaView (pvbatch) and an X display or xvfb-run (Debian's build renders through "
-                           "X; .ci/run installs paraview and xvfb)")
+@pytest.fixture(scope="module")
+def x_display(tmp_path_factory):
+    """The X display ParaView renders through: the session's own, or a private Xvfb server for this module."""
+    if os.environ.get("DISPLAY"):
+        yield os.environ["DISPLAY"]
+        return
+    # pvbatch connects to the display more than once; an X server resets when its last client leaves, and a
+    # connection made during the reset fails ("bad X server connection": one CI run, and 6 of 12 screenshots under
+    # xvfb-run -a here), hence -noreset (0 of 16). -displayfd lets the server bind a free display and tell its
+    # number once it listens, so no lock file of an earlier server is in the way.
+    log = tmp_path_factory.mktemp("xvfb") / "xvfb.log"
+    ready_read, ready_write = os.pipe()
+    with open(log, "w") as server_log:
+        server = subprocess.Popen([XVFB, "-displayfd", str(ready_write), "-nolisten", "tcp", "-noreset",
+                                   "-screen", "0", "1280x1024x24"],
+                                  pass_fds=(ready_write,), stdout=server_log, stderr=server_log)
+    os.close(ready_write)
+    with os.fdopen(ready_read) as ready:
+        number = ready.readline().strip() if select.select([ready], [], [], 60)[0] else ""
+    try:
+        assert number.isdigit(), (f"Xvfb did not start within 60 s (exit code {server.poll()}): "
+                                  f"{log.read_text()[-2000:]}")
+        yield f":{number}"
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+
+
+@pytest.mark.skipif(PVBATCH is None or not (os.environ.get("DISPLAY") or XVFB),
+                    reason="needs ParaView (pvbatch) and an X display or Xvfb (Debian's build renders through X; "
+                           ".ci/run installs paraview and xvfb)")
 @pytest.mark.parametrize("view", ["flume", "girder"])
-def test_paraview_screenshot(run_dir, tmp_path, view):
+def test_paraview_screenshot(run_dir, tmp_path, view, x_display):
     out = tmp_path / "paraview.png"
-    # xvfb-run -a looks for a free display from :99 up; a server from the run before that is still going down
-    # can hold :99 without its lock (one CI run's second screenshot met "bad X server connection. DISPLAY=:99"),
-    # so each screenshot starts its search at a display of its own
-    first_display = 100 + 2 * (os.getpid() % 400) + ["flume", "girder"].index(view)
-    display = [] if os.environ.get("DISPLAY") else [XVFB_RUN, "-a", "-n", str(first_display)]
-    done = subprocess.run([*display, PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir),
+    done = subprocess.run([PVBATCH, str(ROOT / "postprocessing" / "paraview_open.py"), str(run_dir),
                            "--time", "0.5", "--view", view, "--screenshot", str(out)],
-                          env={**os.environ, "PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=120)
+                          env={**os.environ, "PATH": "/usr/bin:/bin", "DISPLAY": x_display},
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert_picture(out)
     # the camera is placed on the flow: most of the picture's rows carry something besides background
