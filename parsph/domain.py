@@ -174,6 +174,14 @@ class Domain:
             P.arrays[name][P.n_owned : P.n_owned + n] = received[:, c]
         P.n_halo = n
 
+    def refresh_halo(self, particles: ParticleSet) -> None:
+        """The halo rows of the last exchange again, with their owners' values now; the owned rows of every rank
+        must be those of that exchange."""
+        if self.size == 1:
+            return
+        particles.n_halo = int(self._halo_recv_counts.sum())
+        self.finish_halo_update(particles, self.start_halo_update(particles, HALO_FIELDS))
+
     def split_rows(self, n_owned: int) -> tuple[np.ndarray, np.ndarray]:
         """The owned rows other ranks hold as halo (since the last exchange), and the other owned rows."""
         sent = np.zeros(n_owned, bool)

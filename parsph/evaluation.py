@@ -1,4 +1,5 @@
-"""One force evaluation: equation of state, halo, ghosts, the neighbour grid and both passes over the pairs."""
+"""One force evaluation: equation of state, halo, ghosts, the neighbour grid (or the list kept within a skin) and
+both passes over the pairs."""
 import math
 import time as wallclock
 from collections import defaultdict
@@ -9,9 +10,9 @@ import numpy as np
 
 from .formulas import SUPPORT, tait_density, tait_pressure
 from .interactions import KernelConstants, particle_factors, pass_one, pass_two
-from .neighbours import CellGrid
+from .neighbours import CellGrid, largest_displacement, list_candidates
 from .particles import CORRECTION_FIELDS, FLUID, GHOST, STRAIN_FIELDS, WALL
-from .walls import copy_from_parents, count_ghosts, fill_ghosts, mirror_tensor
+from .walls import assign_ghosts, copy_from_parents, count_ghosts, mirror_tensor, place_ghosts
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -81,10 +82,20 @@ class ForceEvaluation:
         self.after_pass_one = tuple(name for name in STRAIN_FIELDS
                                     if self.constants.renormalise or name not in CORRECTION_FIELDS)
         self.ghost_gravity_head = case.fluid.gravity if s.ghost_pressure == "hydrostatic" else 0.0
-        self.grid = CellGrid(*box, SUPPORT * self.h)
+        self.ghost_reach = s.ghost_kappa * self.h
+        # the neighbour list kept within a skin (0: the cells scanned every evaluation), and what it was built from
+        self.skin = case.parallel.neighbour_skin * s.spacing
+        self.list_layout = None
+        self.list_positions = (np.zeros(0), np.zeros(0))
+        self.list_time = 0.0
+        self.list_builds = 0
+        self.grid = CellGrid(*box, SUPPORT * self.h + self.skin)
         # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours in the support,
-        # plus the virtual particles; widened whenever a particle has more
+        # plus the virtual particles; widened whenever a particle has more. The candidates' table, which is kept,
+        # starts with a fifth more than a lattice's candidates, so that it holds no more memory than it must
         self.list_room = int(1.5 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 8
+        self.candidate_room = int(1.2 * math.pi * (SUPPORT * s.h_over_dx + case.parallel.neighbour_skin) ** 2) + 8
+        self.candidates, self.n_candidates = np.zeros((0, 1), np.int32), np.zeros(0, np.int32)
         self.reaction = np.zeros((0, len(walls.bodies), 3))
 
     def evaluate(self, P, domain):
@@ -94,15 +105,26 @@ class ForceEvaluation:
         buffer = self.scratch.get
         with phase("pressure"):
             equation_of_state(self.constants, P.n_owned, P.kind, P.rho, P.p)
+        with phase("neighbour search"):
+            rebuild = self.list_is_stale(P, domain)
         with phase("halo"):
-            domain.exchange_halo(P)
+            if rebuild:
+                domain.exchange_halo(P)
+            else:
+                domain.refresh_halo(P)
         with phase("ghosts"):
-            self.make_ghosts(P)
+            self.make_ghosts(P, rebuild)
         with phase("pressure"):
             self.rho_diffused = self.diffused_density(P)
         n = P.n_total
-        with phase("neighbour search"):
-            g.build(P.x, P.y, n, P.kind, WALL)
+        if rebuild:
+            with phase("neighbour search"):
+                g.build(P.x, P.y, n, P.kind, WALL)
+                if self.skin > 0.0:
+                    self.list_candidates(P)
+            if self.skin > 0.0:
+                with phase("ghosts"):
+                    self.place_ghosts(P, park=True)
         if self.wide_halo:
             sent_first, rest = np.zeros(0, np.int64), np.arange(P.n_owned + P.n_halo)
         else:
@@ -147,13 +169,68 @@ class ForceEvaluation:
         self.reaction = reaction
         return n
 
+    def list_is_stale(self, P, domain):
+        """Whether the neighbour list must be built again, the same answer on every rank: always without a skin;
+        with one, once the owned rows have changed on some rank (migration, reordering, removal) or some
+        particle's pairs may have come within the kernel's reach from beyond the skin.
+
+        A pair's distance changes by at most the two ends' displacements, and a ghost's by its parent's plus twice
+        its wall's motion along the normal; a wall's motion along itself moves where its ghosts begin. So the
+        list holds while max(the largest displacement + the walls' largest normal travel, the walls' largest
+        travel) stays within half the skin; a parent's distance from its wall line, or its foot's place along it,
+        then moves by less than the skin, the margin of the ghost rows assigned with the list.
+        """
+        if self.skin == 0.0:
+            return True
+        if self.list_layout != P.layout:
+            moved = math.inf
+        else:
+            w = self.walls
+            elapsed = abs(w.time - self.list_time)
+            travel = float(np.max(np.hypot(w.velocity[:, 0], w.velocity[:, 1]), initial=0.0)) * elapsed
+            normal_travel = float(np.max(np.abs(np.sum(w.velocity * w.normal, axis=1)), initial=0.0)) * elapsed
+            x_before, y_before = self.list_positions
+            moved = max(largest_displacement(P.n_owned, P.x, P.y, x_before, y_before) + normal_travel, travel)
+        return domain.max(moved) > 0.5 * self.skin
+
+    def list_candidates(self, P):
+        """Each target's candidate neighbours within the reach plus the skin, from the grid just built, and the
+        positions and wall time they were listed at."""
+        g = self.grid
+        n_rows = P.n_owned + (P.n_halo if self.wide_halo else 0)
+        while True:
+            table = self.scratch.get("candidates", n_rows, np.int32, shape=(self.candidate_room,))
+            n_table = self.scratch.get("n_candidates", n_rows, np.int32)
+            list_candidates(n_rows, P.x, P.y, P.kind, FLUID, WALL, SUPPORT * self.h + self.skin,
+                            self.constants.r0 + self.skin, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, g.span,
+                            table, n_table)
+            most = int(n_table[:n_rows].max(initial=0))
+            if most < self.candidate_room:
+                break
+            self.candidate_room = most + most // 4 + 1
+            self.scratch.drop("candidates")
+        self.candidates, self.n_candidates = table, n_table[:n_rows]
+        x_before = self.scratch.get("x_listed", P.n_owned)
+        y_before = self.scratch.get("y_listed", P.n_owned)
+        x_before[: P.n_owned] = P.x[: P.n_owned]
+        y_before[: P.n_owned] = P.y[: P.n_owned]
+        self.list_positions = (x_before, y_before)
+        self.list_time = self.walls.time
+        self.list_layout = P.layout
+        self.list_builds += 1
+
+    def drop_list(self):
+        """Build the neighbour list afresh at the next evaluation (a checkpoint does, so that the run continued
+        from it and the run going on take the same pairs in the same order)."""
+        self.list_layout = None
+
     def pass_one(self, P, rows, listed, n_listed):
         """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
         g = self.grid
         pass_one(self.constants, rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, g.cell_of, g.cell_start, g.order,
-                 g.ncx, g.ncy, g.span, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y, P.grad_c_x, P.grad_c_y,
-                 P.concentration, P.density_along_shift, P.correction_xx, P.correction_xy, P.correction_yy, P.n_neigh,
-                 listed, n_listed, self.rho_diffused)
+                 g.ncx, g.ncy, g.span, self.candidates, self.n_candidates, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x,
+                 P.xsph_y, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.correction_xx,
+                 P.correction_xy, P.correction_yy, P.n_neigh, listed, n_listed, self.rho_diffused)
 
     def diffused_density(self, P):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or
@@ -170,20 +247,39 @@ class ForceEvaluation:
         out[n_sources:n] = out[self.ghost_parent[n_sources:n]]
         return out
 
-    def make_ghosts(self, P):
-        """Mirror every water particle (owned and halo) within kappa h of a wall line across that line."""
+    def make_ghosts(self, P, assign):
+        """Mirror every water particle (owned and halo) within kappa h of a wall line across that line.
+
+        With `assign`, the ghost rows are chosen afresh: each (parent, wall line) that mirrors now, or, with a
+        skin, that may before the list is next built, all placed where their mirror images are, so that the list
+        has them as candidates wherever they mirror in its lifetime (`place_ghosts(P, park=True)` then parks the
+        inactive ones). Otherwise the rows of the last assignment are placed again from their parents, the
+        inactive ones parked."""
         n_src = P.n_owned + P.n_halo
+        if assign:
+            start, tangent, normal, extent, _, _, corners = self.walls.kernel_arrays()
+            margin = self.skin
+            counts = count_ghosts(P.x, P.y, P.kind, n_src, FLUID, start, tangent, normal, extent, corners,
+                                  self.ghost_reach, margin)
+            offsets = np.zeros(n_src, np.int64)
+            np.cumsum(counts[:-1], out=offsets[1:])
+            n_ghost = int(counts.sum())
+            P.reserve(n_src + n_ghost)
+            self.ghost_parent = self.scratch.get("ghost_parent", n_src + n_ghost, np.int64)
+            self.ghost_lines = (self.scratch.get("ghost_first_line", n_src + n_ghost, np.int64),
+                                self.scratch.get("ghost_second_line", n_src + n_ghost, np.int64))
+            self.ghost_reflection = self.scratch.get("ghost_reflection", n_src + n_ghost, shape=(4,))
+            assign_ghosts(P.x, P.y, P.kind, counts, offsets, n_src, FLUID, start, tangent, normal, extent, corners,
+                          self.ghost_reach, margin, self.ghost_parent, *self.ghost_lines)
+            self.n_ghost = n_ghost
+        P.n_ghost = self.n_ghost
+        self.place_ghosts(P, park=not assign and self.skin > 0.0)
+        copy_from_parents(P.arrays, self.ghost_parent, n_src, P.n_total)
+
+    def place_ghosts(self, P, park):
+        """Each ghost row at its parent's mirror image now; with `park`, the rows whose line does not mirror the
+        parent now out of every reach."""
         start, tangent, normal, extent, velocity, body, corners = self.walls.kernel_arrays()
-        reach = self.case.sph.ghost_kappa * self.h
-        counts = count_ghosts(P.x, P.y, P.kind, n_src, FLUID, start, tangent, normal, extent, corners, reach)
-        offsets = np.zeros(n_src, np.int64)
-        np.cumsum(counts[:-1], out=offsets[1:])
-        n_ghost = int(counts.sum())
-        P.reserve(n_src + n_ghost)
-        self.ghost_parent = self.scratch.get("ghost_parent", n_src + n_ghost, np.int64)
-        self.ghost_reflection = self.scratch.get("ghost_reflection", n_src + n_ghost, shape=(4,))
-        fill_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.kind, P.body, counts, offsets, n_src, FLUID, GHOST,
-                    start, tangent, normal, extent, velocity, body, corners, reach, self.ghost_parent,
-                    self.ghost_reflection, self.ghost_gravity_head)
-        copy_from_parents(P.arrays, self.ghost_parent, n_src, n_src + n_ghost)
-        P.n_ghost = n_ghost
+        place_ghosts(P.x, P.y, P.vx, P.vy, P.rho, P.p, P.kind, P.body, P.n_owned + P.n_halo, P.n_total,
+                     self.ghost_parent, *self.ghost_lines, GHOST, WALL, start, tangent, normal, extent, velocity, body,
+                     corners, self.ghost_reach, park, self.ghost_reflection, self.ghost_gravity_head)

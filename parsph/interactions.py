@@ -72,10 +72,12 @@ def gradient_correction(mxx, mxy, myy):
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start, order, ncx, ncy, span,
-             drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, concentration, density_along_shift,
-             correction_xx, correction_xy, correction_yy, n_neigh, listed, n_listed, rho_diffused):
+             candidates, n_candidates, drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, concentration,
+             density_along_shift, correction_xx, correction_xy, correction_yy, n_neigh, listed, n_listed,
+             rho_diffused):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
-    `targets`.
+    `targets`, found by scanning the cells around each, or, with a table of candidates (n_candidates not empty),
+    among the n_candidates[i] rows that row i of `candidates` lists.
 
     G^ab = sum_j (m_j/rho_j) (v_j - v_i)^b dW_ij/dx_i^a gives the continuity equation (5),
     drho_i = -rho_i tr(G), and the strain rate (7), S = G + G^T - (2/3) tr(G) I. The XSPH sum (13)
@@ -116,6 +118,9 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
     # below any spacing: keeps dW/dr / r finite for a particle and itself (whose terms vanish: v_j - v_i = 0)
     r_tiny = 1e-9 * h
     last = listed.shape[1] - 1
+    from_table = len(n_candidates) > 0
+    table = candidates.reshape(-1)
+    room = candidates.shape[1]
     for t in numba.prange(len(targets)):
         i = targets[t]
         n_listed[i] = 0
@@ -144,12 +149,18 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
         filled = m[i] / rhoi * kernel_w(0.0, h, norm)
         count = 0
         n_list = 0
-        c = cell_of[i]
-        first_row, end_row, first_col, last_col = stencil(c, ncx, ncy, span)
+        if from_table:
+            first_row, end_row, first_col, last_col = 0, 1, 0, 0
+        else:
+            first_row, end_row, first_col, last_col = stencil(cell_of[i], ncx, ncy, span)
         for row in range(first_row, end_row):
-            start, end = row_range(row, first_col, last_col, ncx, cell_start)
+            if from_table:
+                start = i * room
+                end = start + n_candidates[i]
+            else:
+                start, end = row_range(row, first_col, last_col, ncx, cell_start)
             for k in range(start, end):
-                j = order[k]
+                j = table[k] if from_table else order[k]
                 dx = xi - x[j]
                 dy = yi - y[j]
                 r2 = dx * dx + dy * dy

@@ -159,3 +159,43 @@ def count_pairs_within(x, y, n, radius, cell_of, cell_start, order, ncx, ncy, sp
                 if dx * dx + dy * dy < r2max:
                     counts[i] += 1
     return counts
+
+
+@numba.njit(parallel=True, cache=True)
+def list_candidates(n_rows, x, y, kind, target_kind, wall_kind, reach, wall_reach, cell_of, cell_start, order, ncx,
+                    ncy, span, table, n_table):
+    """Row i of `table` lists, for each particle i < n_rows of `target_kind`, the rows j != i within `reach` of it
+    (within `wall_reach` for `wall_kind`), in the cells' order, and n_table[i] their number (0 for other kinds).
+    The row's last slot takes every candidate's write once the row is full, so when n_table[i] reaches the row's
+    length the caller widens the table and lists again."""
+    reach2 = reach * reach
+    wall_reach2 = wall_reach * wall_reach
+    last = table.shape[1] - 1
+    for i in numba.prange(n_rows):
+        n_table[i] = 0
+        if kind[i] != target_kind:
+            continue
+        n = 0
+        first_row, end_row, first_col, last_col = stencil(cell_of[i], ncx, ncy, span)
+        for row in range(first_row, end_row):
+            start, end = row_range(row, first_col, last_col, ncx, cell_start)
+            for k in range(start, end):
+                j = order[k]
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                near = (dx * dx + dy * dy < (wall_reach2 if kind[j] == wall_kind else reach2)) & (j != i)
+                # every candidate is written at the row's end, which moves on only for a listed one: no branch
+                table[i, min(n, last)] = j
+                n += near
+        n_table[i] = n
+
+
+@numba.njit(cache=True)
+def largest_displacement(n, x, y, x_before, y_before):
+    """The largest distance any of the first n particles has moved from (x_before, y_before)."""
+    largest2 = 0.0
+    for i in range(n):
+        dx = x[i] - x_before[i]
+        dy = y[i] - y_before[i]
+        largest2 = max(largest2, dx * dx + dy * dy)
+    return largest2 ** 0.5

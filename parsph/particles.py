@@ -83,7 +83,7 @@ class ParticleSet:
     """Structure of arrays; rows [0, n_owned) are owned, then n_halo halo copies, then n_ghost ghosts.
 
     Owned rows hold both water (kind FLUID) and wall virtual particles (kind WALL); halo rows are
-    copies of other ranks' owned rows; ghost rows are mirror images rebuilt every step.
+    copies of other ranks' owned rows; ghost rows are mirror images placed every step.
     """
 
     def __init__(self, capacity=0):
@@ -95,6 +95,9 @@ class ParticleSet:
         self.n_owned = 0
         self.n_halo = 0
         self.n_ghost = 0
+        # counts every change of the owned rows (added, removed, reordered): a neighbour list built over rows of an
+        # older layout must be built again
+        self.layout = 0
 
     @classmethod
     def of_rows(cls, columns):
@@ -130,6 +133,7 @@ class ParticleSet:
         for name, array in self.arrays.items():
             array[start : start + n_new] = values.get(name, 0)
         self.n_owned += n_new
+        self.layout += 1
 
     def owned(self, name):
         return self.arrays[name][: self.n_owned]
@@ -148,6 +152,7 @@ class ParticleSet:
             array[:n_keep] = array[: self.n_owned][keep]
         self.n_owned = n_keep
         self.n_halo = self.n_ghost = 0
+        self.layout += 1
 
     def permute_owned(self, order):
         """Reorder the owned rows so that row k becomes the old row order[k].
@@ -163,6 +168,7 @@ class ParticleSet:
                 buffer = scratch[array.dtype] = np.empty(max(n, 16) * 5 // 4, array.dtype)
             gather(array, order, n, buffer)
             array[:n] = buffer[:n]
+        self.layout += 1
 
 
 def outside_box(x, y, box):

@@ -55,7 +55,7 @@ class Simulation:
         self.scratch = Scratch()
         self.evaluation = ForceEvaluation(case, self.box, self.walls, geo.surface_height, self.b_eos, self.timers,
                                           self.scratch)
-        halo_depth = (2.0 if self.evaluation.wide_halo else 1.0) * SUPPORT * self.h
+        halo_depth = (2.0 if self.evaluation.wide_halo else 1.0) * SUPPORT * self.h + self.evaluation.skin
         self.domain = Domain(comm, self.box[0], self.box[1], halo_depth, 0.25 * case.sph.spacing,
                              case.parallel.cuts)
         self.probes = Probes(self)

@@ -6,6 +6,10 @@ import numpy as np
 
 from .particles import GHOST_COPIED_FIELDS
 
+# where an inactive ghost row waits: farther from everything than any reach, yet finite, since the kernels are
+# compiled with fastmath, which assumes no NaN
+PARKED = 1.0e30
+
 
 @dataclass(frozen=True)
 class Segment:
@@ -184,21 +188,22 @@ def _mirror(px, py, pvx, pvy, s, start, normal, velocity):
 
 
 @numba.njit(inline="always", cache=True)
-def _in_reach(px, py, s, start, tangent, normal, extent, reach):
-    """True when the point lies on the water side of segment s, closer than reach, its foot on the segment."""
+def _in_reach(px, py, s, start, tangent, normal, extent, reach, margin):
+    """True when the point lies on the water side of segment s, closer than reach, its foot on the segment, each
+    bound loosened by margin."""
     rx = px - start[s, 0]
     ry = py - start[s, 1]
     d = rx * normal[s, 0] + ry * normal[s, 1]
     t = rx * tangent[s, 0] + ry * tangent[s, 1]
-    return d > 0.0 and d < reach and t >= extent[s, 0] and t <= extent[s, 1]
+    return d > -margin and d < reach + margin and t >= extent[s, 0] - margin and t <= extent[s, 1] + margin
 
 
 @numba.njit(inline="always", cache=True)
-def _concave_applies(px, py, k, corners, start, tangent, normal, extent, reach):
+def _concave_applies(px, py, k, corners, start, tangent, normal, extent, reach, margin):
     """Whether concave corner k gives the particle its double-mirror ghost (in reach of both segments)."""
     return (corners[k, 2] == 0
-            and _in_reach(px, py, corners[k, 0], start, tangent, normal, extent, reach)
-            and _in_reach(px, py, corners[k, 1], start, tangent, normal, extent, reach))
+            and _in_reach(px, py, corners[k, 0], start, tangent, normal, extent, reach, margin)
+            and _in_reach(px, py, corners[k, 1], start, tangent, normal, extent, reach, margin))
 
 
 @numba.njit(inline="always", cache=True)
@@ -222,14 +227,26 @@ def _face_image_kept(px, py, s, corners, start, normal, tie):
 
 
 @numba.njit(inline="always", cache=True)
-def _mirrors(px, py, s, corners, start, tangent, normal, extent, reach):
-    return (_in_reach(px, py, s, start, tangent, normal, extent, reach)
-            and _face_image_kept(px, py, s, corners, start, normal, 1e-9 * reach))
+def _mirrors(px, py, s, corners, start, tangent, normal, extent, reach, margin):
+    """Whether segment s mirrors the particle; with a margin > 0, whether it may within that margin's motion (the
+    convex corners' rule is then left to the ghost's placing)."""
+    return (_in_reach(px, py, s, start, tangent, normal, extent, reach, margin)
+            and (margin > 0.0 or _face_image_kept(px, py, s, corners, start, normal, 1e-9 * reach)))
+
+
+@numba.njit(inline="always", cache=True)
+def _corner_applies(px, py, a, b, corners, start, tangent, normal, extent, reach):
+    """Whether the concave corner of segments a and b, if it still counts, gives the particle a ghost now."""
+    for k in range(corners.shape[0]):
+        if corners[k, 0] == a and corners[k, 1] == b:
+            return _concave_applies(px, py, k, corners, start, tangent, normal, extent, reach, 0.0)
+    return False
 
 
 @numba.njit(parallel=True, cache=True)
-def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, extent, corners, reach):
-    """Ghosts per source particle: one per segment that mirrors it, one per concave corner in reach."""
+def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, extent, corners, reach, margin):
+    """Ghost rows per source particle: one per segment that mirrors it, one per concave corner in reach; with a
+    margin, one for each that may within that margin's motion of the particle or the walls."""
     counts = np.zeros(n_src, np.int64)
     n_seg = start.shape[0]
     for i in numba.prange(n_src):
@@ -237,13 +254,37 @@ def count_ghosts(x, y, kind, n_src, fluid_kind, start, tangent, normal, extent, 
             continue
         c = 0
         for s in range(n_seg):
-            if _mirrors(x[i], y[i], s, corners, start, tangent, normal, extent, reach):
+            if _mirrors(x[i], y[i], s, corners, start, tangent, normal, extent, reach, margin):
                 c += 1
         for k in range(corners.shape[0]):
-            if _concave_applies(x[i], y[i], k, corners, start, tangent, normal, extent, reach):
+            if _concave_applies(x[i], y[i], k, corners, start, tangent, normal, extent, reach, margin):
                 c += 1
         counts[i] = c
     return counts
+
+
+@numba.njit(parallel=True, cache=True)
+def assign_ghosts(x, y, kind, counts, offsets, n_src, fluid_kind, start, tangent, normal, extent, corners, reach,
+                  margin, parent, first_line, second_line):
+    """The counts[i] ghost rows of particle i, at n_src + offsets[i]: their parent and the wall line they mirror
+    across (second_line -1), or the two lines of a concave corner, in count_ghosts' order."""
+    n_seg = start.shape[0]
+    for i in numba.prange(n_src):
+        if kind[i] != fluid_kind or counts[i] == 0:
+            continue
+        g = n_src + offsets[i]
+        for s in range(n_seg):
+            if _mirrors(x[i], y[i], s, corners, start, tangent, normal, extent, reach, margin):
+                parent[g] = i
+                first_line[g] = s
+                second_line[g] = -1
+                g += 1
+        for k in range(corners.shape[0]):
+            if _concave_applies(x[i], y[i], k, corners, start, tangent, normal, extent, reach, margin):
+                parent[g] = i
+                first_line[g] = corners[k, 0]
+                second_line[g] = corners[k, 1]
+                g += 1
 
 
 @numba.njit(inline="always", cache=True)
@@ -253,62 +294,49 @@ def _reflection(nx, ny):
 
 
 @numba.njit(parallel=True, cache=True)
-def fill_ghosts(x, y, vx, vy, rho, p, kind, body, counts, offsets, n_src, fluid_kind, ghost_kind,
-                start, tangent, normal, extent, velocity, seg_body, corners, reach, parent,
-                reflection, gravity_head):
-    """Write the counts[i] ghost rows of particle i at n_src + offsets[i]: mirrored position and velocity, its
-    kind and the wall's body, its parent (the fields copied from the parent follow, see copy_from_parents), and
-    the parent's pressure plus gravity_head * rho * (height of the parent above the ghost):
-    gravity_head = g gives the wall the hydrostatic pressure gradient of still water, dp/dn = rho g . n (a fixed
-    or steadily moving wall; none of parsph's walls accelerates after the gate's start), 0 the paper's copy.
-
-    `reflection[g]` holds the 2x2 reflection (row-major) that maps the parent's vectors to the ghost's, so
-    tensors of pass 1 can be mirrored as R S R^T.
-    """
-    n_seg = start.shape[0]
-    for i in numba.prange(n_src):
-        if kind[i] != fluid_kind or counts[i] == 0:
-            continue
-        g = n_src + offsets[i]
-        for s in range(n_seg):
-            if _mirrors(x[i], y[i], s, corners, start, tangent, normal, extent, reach):
-                gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], s, start, normal, velocity)
-                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[s], x, y, vx, vy, rho, p, kind, body,
-                             ghost_kind, parent, gravity_head)
-                r00, r01, r10, r11 = _reflection(normal[s, 0], normal[s, 1])
-                reflection[g, 0] = r00
-                reflection[g, 1] = r01
-                reflection[g, 2] = r10
-                reflection[g, 3] = r11
-                g += 1
-        for k in range(corners.shape[0]):
-            if _concave_applies(x[i], y[i], k, corners, start, tangent, normal, extent, reach):
-                a = corners[k, 0]
-                b = corners[k, 1]
-                gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], a, start, normal, velocity)
-                gx, gy, gvx, gvy = _mirror(gx, gy, gvx, gvy, b, start, normal, velocity)
-                _write_ghost(g, i, gx, gy, gvx, gvy, seg_body[a], x, y, vx, vy, rho, p, kind, body,
-                             ghost_kind, parent, gravity_head)
-                a00, a01, a10, a11 = _reflection(normal[a, 0], normal[a, 1])
-                b00, b01, b10, b11 = _reflection(normal[b, 0], normal[b, 1])
-                reflection[g, 0] = b00 * a00 + b01 * a10
-                reflection[g, 1] = b00 * a01 + b01 * a11
-                reflection[g, 2] = b10 * a00 + b11 * a10
-                reflection[g, 3] = b10 * a01 + b11 * a11
-                g += 1
-
-
-@numba.njit(inline="always", cache=True)
-def _write_ghost(g, i, gx, gy, gvx, gvy, ghost_body, x, y, vx, vy, rho, p, kind, body, ghost_kind, parent,
+def place_ghosts(x, y, vx, vy, rho, p, kind, body, first, last, parent, first_line, second_line, ghost_kind,
+                 parked_kind, start, tangent, normal, extent, velocity, seg_body, corners, reach, recheck, reflection,
                  gravity_head):
-    x[g] = gx
-    y[g] = gy
-    vx[g] = gvx
-    vy[g] = gvy
-    p[g] = p[i] + gravity_head * rho[i] * (y[i] - gy)
-    kind[g] = ghost_kind
-    body[g] = ghost_body
-    parent[g] = i
+    """Write the ghost rows [first, last) from their parents now: mirrored position and velocity, its kind and the
+    wall's body, and the parent's pressure plus gravity_head * rho * (height of the parent above the ghost):
+    gravity_head = g gives the wall the hydrostatic pressure gradient of still water, dp/dn = rho g . n (a fixed
+    or steadily moving wall; none of parsph's walls accelerates after the gate's start), 0 the paper's copy. The
+    fields copied from the parent follow, see copy_from_parents.
+
+    With `recheck` (rows assigned with a margin), a row whose wall line does not mirror its parent now is parked:
+    it waits at PARKED, out of every reach, as `parked_kind` (the walls' virtual particles', which the cell grid
+    leaves out when they are far from the water). `reflection[g]` holds the 2x2 reflection (row-major) that
+    maps the parent's vectors to the ghost's, so tensors of pass 1 can be mirrored as R S R^T.
+    """
+    for g in numba.prange(first, last):
+        i = parent[g]
+        a = first_line[g]
+        b = second_line[g]
+        if recheck and not (_corner_applies(x[i], y[i], a, b, corners, start, tangent, normal, extent, reach)
+                            if b >= 0 else
+                            _mirrors(x[i], y[i], a, corners, start, tangent, normal, extent, reach, 0.0)):
+            x[g] = PARKED
+            y[g] = PARKED
+            kind[g] = parked_kind
+            continue
+        gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], a, start, normal, velocity)
+        r00, r01, r10, r11 = _reflection(normal[a, 0], normal[a, 1])
+        if b >= 0:
+            gx, gy, gvx, gvy = _mirror(gx, gy, gvx, gvy, b, start, normal, velocity)
+            b00, b01, b10, b11 = _reflection(normal[b, 0], normal[b, 1])
+            r00, r01, r10, r11 = (b00 * r00 + b01 * r10, b00 * r01 + b01 * r11,
+                                  b10 * r00 + b11 * r10, b10 * r01 + b11 * r11)
+        x[g] = gx
+        y[g] = gy
+        vx[g] = gvx
+        vy[g] = gvy
+        p[g] = p[i] + gravity_head * rho[i] * (y[i] - gy)
+        kind[g] = ghost_kind
+        body[g] = seg_body[a]
+        reflection[g, 0] = r00
+        reflection[g, 1] = r01
+        reflection[g, 2] = r10
+        reflection[g, 3] = r11
 
 
 def copy_from_parents(arrays: dict[str, np.ndarray], parent: np.ndarray, first: int, last: int) -> None:

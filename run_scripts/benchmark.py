@@ -82,6 +82,7 @@ def measure(args):
     n_particles = int(sim.domain.sum([P.n_owned])[0])
     n_water = int(sim.domain.sum([np.count_nonzero(P.fluid_mask())])[0])
     rates, pair_rates, phase_runs = [], [], []
+    builds_before = sim.evaluation.list_builds
     for _ in range(args.repeats):
         sim.timers.clear()
         pairs = 0
@@ -95,6 +96,7 @@ def measure(args):
         pair_rates.append(sim.domain.sum([pairs])[0] / elapsed)
         phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / args.steps for name in PHASES})
     peak = sim.domain.sum([rss_bytes() - rss_before])[0]
+    builds = sim.evaluation.list_builds - builds_before
     io = measure_output(sim, args.repeats) if args.io else None
     median = statistics.median(rates)
     best = rates.index(statistics.median_low(rates))  # the phases of the median run (of an even count, the lower)
@@ -108,6 +110,7 @@ def measure(args):
         "phases": phase_runs[best],
         "load_ratio": sim.domain.load_ratio(P.owned("kind")), "io": io,
         "halo_rows": int(sim.domain.sum([P.n_halo])[0]),
+        "list_builds": builds, "timed_steps": args.repeats * args.steps, "skin": case.parallel.neighbour_skin,
     }
 
 
@@ -135,6 +138,7 @@ def measure_case(args):
         t_start = sim.time
         stretch = args.span / args.repeats
         seconds_per_flow_second, rates, phase_runs, steps = [], [], [], 0
+        builds_before = sim.evaluation.list_builds
         for _ in range(args.repeats):
             sim.timers.clear()
             steps_before, evaluations_before, t_before = sim.step_count, sim.counters.particle_evaluations, sim.time
@@ -149,6 +153,7 @@ def measure_case(args):
             rates.append(evaluations / elapsed)
             phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / n_steps for name in PHASES})
         n_particles = int(sim.domain.sum([sim.particles.n_owned])[0])
+        builds = sim.evaluation.list_builds - builds_before
     finally:
         comm.Barrier()
         if comm.Get_rank() == 0:
@@ -161,7 +166,17 @@ def measure_case(args):
             "seconds_per_flow_second": seconds_per_flow_second, "rates": rates,
             "step_ms": 1e3 * median * (sim.time - t_start) / steps,
             "extrapolated_minutes": median * (case.time.end_time - t_start) / 60.0,
-            "phases": phase_runs[median_run]}
+            "phases": phase_runs[median_run], "list_builds": builds, "timed_steps": steps,
+            "skin": case.parallel.neighbour_skin}
+
+
+def list_line(result):
+    """How often the neighbour list was built, the skin's figure of merit."""
+    if not result["skin"]:
+        return "  neighbour list: the cells scanned every step ([parallel] neighbour_skin = 0)"
+    every = (f", every {result['timed_steps'] / result['list_builds']:.1f} steps" if result["list_builds"] else "")
+    return (f"  neighbour list within a skin of {result['skin']:g} dx: built {result['list_builds']} times in "
+            f"{result['timed_steps']} steps{every}")
 
 
 def phase_line(phases, step_ms=None):
@@ -182,6 +197,7 @@ def report_case(result):
           f"step; particle-steps per second {statistics.median(result['rates']) / 1e6:.3f} M over all ranks")
     print(f"  extrapolated to the end time {result['end_time']:.4g} s: {result['extrapolated_minutes']:.1f} minutes "
           f"(at this stretch's cost per second of flow)")
+    print(list_line(result))
     print(phase_line(result["phases"], result["step_ms"]))
 
 
@@ -246,6 +262,7 @@ def report(result):
           f"{result['neighbours']:.1f}; load ratio {result['load_ratio']:.3f}; halo rows {result['halo_rows']}")
     print(f"  peak memory above the warmed-up start: {result['bytes_per_particle']:.0f} B per particle "
           f"(peak resident size {result['peak_rss'] / 2**20:.0f} MiB, all ranks)")
+    print(list_line(result))
     print(phase_line(result["phases"]))
     for name, figures in (result["io"] or {}).items():
         what = {"vtk": "VTK pieces from memory, every rank (a run)", "export": "VTK pieces from the file, rank 0 "

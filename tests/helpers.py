@@ -10,8 +10,8 @@ import numpy as np
 from parsph.config import validate
 from parsph.formulas import tait_coefficient
 from parsph.interactions import KernelConstants, pass_one
-from parsph.neighbours import CellGrid
-from parsph.particles import FLUID
+from parsph.neighbours import CellGrid, list_candidates
+from parsph.particles import FLUID, WALL
 from parsph.solver import Simulation
 
 MARTIN_MOYCE_A = 0.05715  # m, column width a of Martin & Moyce (1952), n^2 = 2
@@ -114,10 +114,21 @@ def disordered_block(seed, dx=0.005, h_over_dx=1.0, side=24):
     return x, y, vx, vy, rho, m, h_over_dx * dx
 
 
-def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, renormalise=False):
+def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, renormalise=False, skin=0.0,
+                  listed_at=None):
     """Pass 1's outputs (drho, strain rates, XSPH sums, gradient correction) for water particles with no wall
-    anywhere near, and its neighbour table (`listed`, `n_listed`)."""
+    anywhere near, and its neighbour table (`listed`, `n_listed`); with a skin, over a table of the candidates
+    within 2h + skin of the positions `listed_at` (default: x, y) instead of the cells."""
     n = len(x)
+    kind = np.full(n, FLUID, np.int8)
+    candidates, n_candidates = np.zeros((n, 64), np.int32), np.zeros(n if skin > 0.0 else 0, np.int32)
+    if skin > 0.0:
+        x_listed, y_listed = (x, y) if listed_at is None else listed_at
+        grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h + skin)
+        grid.build(x_listed, y_listed, n)
+        list_candidates(n, x_listed, y_listed, kind, FLUID, WALL, 2 * h + skin, 0.0, grid.cell_of, grid.cell_start,
+                        grid.order, grid.ncx, grid.ncy, grid.span, candidates, n_candidates)
+        assert n_candidates.max() < candidates.shape[1]
     grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h)
     grid.build(x, y, n)
     out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
@@ -125,10 +136,9 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, ren
                                     "correction_yy")}
     listed, n_listed, n_neigh = np.zeros((n, 64), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32)
     pass_one(kernel_constants(h, diffusion=diffusion, shifting=True, renormalise=renormalise), np.arange(n), x, y,
-             vx, vy, rho, m, np.full(n, FLUID, np.int8), grid.cell_of, grid.cell_start, grid.order, grid.ncx,
-             grid.ncy, grid.span,
-             out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"],
-             out["grad_c_y"], out["concentration"], out["density_along_shift"], out["correction_xx"],
+             vx, vy, rho, m, kind, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
+             candidates, n_candidates, out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"],
+             out["grad_c_x"], out["grad_c_y"], out["concentration"], out["density_along_shift"], out["correction_xx"],
              out["correction_xy"], out["correction_yy"], n_neigh, listed, n_listed,
              rho if rho_diffused is None else rho_diffused)
     out["listed"], out["n_listed"] = listed, n_listed

@@ -33,6 +33,8 @@ def test_the_benchmark_reports_rates_pairs_neighbours_memory_and_every_phase_on_
                   "integration", "reductions"):
         assert len(re.findall(rf"per step: .*\b{phase} [\d.]+ ms", out)) == 2, phase
     assert out.count("first evaluation (JIT compile or cache load)") == 2
+    # the default skin's list, built at least at each reordering by cell (every 10 steps)
+    assert len(re.findall(r"neighbour list within a skin of 0.2 dx: built [1-9]\d* times in 10 steps", out)) == 2, out
 
 
 def test_the_case_mode_times_a_case_files_whole_loop_on_two_ranks_and_extrapolates_to_its_end_time():
@@ -59,4 +61,8 @@ def test_the_case_mode_times_a_case_files_whole_loop_on_two_ranks_and_extrapolat
     assert minutes == pytest.approx(mean * (0.4 - t_start) / 60, rel=0.02, abs=0.06)
     for phase in ("pass 1", "pass 2", "ghosts", "halo", "integration"):
         assert re.search(rf"per step: .*\b{phase} [\d.]+ ms", out), phase
+    built = re.search(r"neighbour list within a skin of 0.2 dx: built (\d+) times in (\d+) steps, every ([\d.]+) steps",
+                      out)
+    # built again at each reordering by cell, every 10 steps, or sooner
+    assert built and int(built[2]) == int(header[4]) and int(built[1]) >= int(built[2]) // 10 >= 1, out
     assert set(Path(tempfile.gettempdir()).glob("parsph_case_*")) == before, "the temporary outputs were left behind"

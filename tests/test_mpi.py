@@ -50,6 +50,23 @@ def test_coarse_girder_case_gives_the_same_particles_and_girder_forces_on_two_ra
     assert np.max(np.abs(one["vx"])) > 0.1  # the gate has opened and the water runs
 
 
+@pytest.mark.parametrize("sph, parallel", [({}, {}), ({"scheme": "modern"}, {"strain_halo": "wide"})])
+def test_the_neighbour_list_kept_within_a_skin_gives_the_particles_of_the_cells_scanned_each_step(tmp_path, sph,
+                                                                                                   parallel):
+    # the coarse girder case: a lifting gate, its corner with the floor, the girder's convex corners, on 2 ranks
+    import tomllib
+    case = tomllib.loads((Path(__file__).resolve().parents[1] / "run_scripts" / "girder_coarse.toml").read_text())
+    case = merged(case, output={"progress": False}, sph=sph, parallel={"rebalance_interval": 50, **parallel})
+    (tmp_path / "kept").mkdir()
+    (tmp_path / "scanned").mkdir()
+    kept = run_steps(tmp_path / "kept", 2, merged(case, parallel={"neighbour_skin": 0.3}), steps=300)
+    scanned = run_steps(tmp_path / "scanned", 2, merged(case, parallel={"neighbour_skin": 0.0}), steps=300)
+    for name in ("x", "y", "vx", "vy", "rho"):
+        assert np.max(np.abs(kept[name] - scanned[name])) <= 1e-9 * np.max(np.abs(scanned[name])), name
+    assert np.max(np.abs(kept["forces"] - scanned["forces"])) <= 1e-9 * np.max(np.abs(scanned["forces"]))
+    assert np.max(np.abs(scanned["vx"])) > 0.5  # the gate has opened and the water runs under it
+
+
 def test_a_wide_halo_instead_of_the_strain_exchange_gives_the_same_particles(tmp_path, one_and_two):
     one, _ = one_and_two
     wide = run_steps(tmp_path, 2, merged(DAM_BREAK, parallel={"strain_halo": "wide"}))
@@ -89,10 +106,14 @@ def test_migration_and_rebalancing_conserve_particles_and_mass(one_and_two):
     assert two["m"].sum() == one["m"].sum()
 
 
-def test_each_rank_starts_with_arrays_for_its_own_slab_not_for_the_whole_set(one_and_two):
+def test_each_rank_starts_with_arrays_for_its_own_slab_not_for_the_whole_set(tmp_path):
     # every rank lays out the whole initial set but builds arrays for its own rows only (and a quarter more
-    # for migration): arrays for the whole set on every rank would make P ranks use P times one rank's memory
-    one, two = one_and_two
+    # for migration): arrays for the whole set on every rank would make P ranks use P times one rank's memory.
+    # The capacities are read after the first evaluation: with the cells scanned its halo and ghost rows fit in
+    # that quarter, while in this small tank a skin's extra ghost rows outgrow it and the arrays grow by half
+    # (ParticleSet.reserve)
+    case = merged(DAM_BREAK, parallel={"neighbour_skin": 0.0})
+    one, two = run_steps(tmp_path, 1, case, steps=1), run_steps(tmp_path, 2, case, steps=1)
     whole = one["capacities"][0]
     assert whole == len(one["gid"]) * 5 // 4
     assert two["capacities"].sum() <= 1.02 * whole

@@ -1,6 +1,8 @@
-"""The cell linked list finds exactly the pairs a brute-force search finds."""
+"""The cell linked list finds exactly the pairs a brute-force search finds; pass 1 over a table of candidates within a
+skin finds what the cell scan finds."""
 import numpy as np
 import pytest
+from helpers import disordered_block, pass_one_sums
 
 from parsph.neighbours import CellGrid, count_pairs_within
 
@@ -69,3 +71,20 @@ def test_wall_particles_far_from_the_water_stay_out_of_the_grid_and_the_water_st
     assert np.array_equal(counts[:water], expected)
     d2_to_walls = (x[:water, None] - x[None, water:]) ** 2 + (y[:water, None] - y[None, water:]) ** 2
     assert np.count_nonzero(d2_to_walls < reach ** 2) > 100  # walls near the water were found among them
+
+
+@pytest.mark.parametrize("h_over_dx, skin", [(1.0, 0.2), (1.3, 0.5)])
+def test_pass_one_over_candidates_within_a_skin_gives_the_cell_scans_sums_and_neighbours(h_over_dx, skin):
+    x, y, vx, vy, rho, m, h = disordered_block(11, h_over_dx=h_over_dx)
+    cells = pass_one_sums(x, y, vx, vy, rho, m, h, renormalise=True)
+    # the candidates listed at positions up to half the skin away from the ones pass 1 sees
+    rng = np.random.default_rng(3)
+    angle = rng.uniform(0.0, 2.0 * np.pi, len(x))
+    moved = 0.49 * skin * 0.005 * rng.random(len(x))
+    table = pass_one_sums(x, y, vx, vy, rho, m, h, renormalise=True, skin=skin * 0.005,
+                          listed_at=(x - moved * np.cos(angle), y - moved * np.sin(angle)))
+    for name in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "concentration", "correction_xx"):
+        assert np.allclose(table[name], cells[name], rtol=1e-12, atol=1e-12 * np.abs(cells[name]).max()), name
+    for i in range(len(x)):
+        assert sorted(table["listed"][i, : table["n_listed"][i]]) == sorted(cells["listed"][i, : cells["n_listed"][i]])
+    assert cells["n_listed"].mean() > 8

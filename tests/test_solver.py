@@ -31,7 +31,9 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     n_neigh = np.zeros(2, np.int32)
     grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
     grid.build(x, y, 2)
-    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span)
+    # the cells scanned, no table of candidates
+    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span, np.zeros((2, 1), np.int32),
+            np.zeros(0, np.int32))
     listed, n_listed = np.zeros((2, 8), np.int32), np.zeros(2, np.int32)
     # no viscous stress: a receding pair then feels nothing at p = 0
     constants = kernel_constants(h, strength=10.0, viscosity=0.0)

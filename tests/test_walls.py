@@ -2,16 +2,18 @@
 import numpy as np
 import pytest
 
-from parsph.particles import FIELDS, FLUID, GHOST, GHOST_MIRROR_TENSOR, STRAIN_FIELDS
-from parsph.walls import Segment, Walls, copy_from_parents, count_ghosts, fill_ghosts, mirror_tensor
+from parsph.particles import FIELDS, FLUID, GHOST, GHOST_MIRROR_TENSOR, STRAIN_FIELDS, WALL
+from parsph.walls import (Segment, Walls, assign_ghosts, copy_from_parents, count_ghosts, mirror_tensor,
+                          place_ghosts)
 
 
-def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0):
-    """Run the ghost kernels on water particles at (x, y) with velocity (vx, vy)."""
+def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0, margin=0.0):
+    """Run the ghost kernels on water particles at (x, y) with velocity (vx, vy); rows assigned with a margin are
+    placed with the exact rule, the inactive ones parked."""
     n = len(x)
     start, tangent, normal, extent, velocity, body, corners = walls.kernel_arrays()
     kind = np.full(n, FLUID, np.int8)
-    counts = count_ghosts(x, y, kind, n, FLUID, start, tangent, normal, extent, corners, reach)
+    counts = count_ghosts(x, y, kind, n, FLUID, start, tangent, normal, extent, corners, reach, margin)
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
     total = n + int(counts.sum())
     arrays = {k: np.zeros(total) for k in ("x", "y", "vx", "vy", "rho", "p", "m")}
@@ -23,10 +25,14 @@ def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0):
     kinds = np.zeros(total, np.int8)
     bodies = np.zeros(total, np.int16)
     parent = np.zeros(total, np.int64)
+    first_line = np.zeros(total, np.int64)
+    second_line = np.zeros(total, np.int64)
     reflection = np.zeros((total, 4))
-    fill_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], kinds, bodies,
-                counts, offsets, n, FLUID, GHOST, start, tangent, normal, extent, velocity, body, corners, reach,
-                parent, reflection, gravity_head)
+    assign_ghosts(x, y, kind, counts, offsets, n, FLUID, start, tangent, normal, extent, corners, reach, margin, parent,
+                  first_line, second_line)
+    place_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], kinds, bodies, n,
+                 total, parent, first_line, second_line, GHOST, WALL, start, tangent, normal, extent, velocity, body,
+                 corners, reach, margin > 0.0, reflection, gravity_head)
     copy_from_parents(arrays, parent, n, total)
     return arrays, kinds, parent, reflection, counts
 
@@ -189,3 +195,52 @@ def test_virtual_particles_sit_on_the_walls_at_the_spacing_with_shared_corners_o
     np.fill_diagonal(d, np.inf)
     assert d.min(axis=1) == pytest.approx(np.full(len(points), 0.01))
     assert np.all((np.abs(points[:, 0]) < 1e-12) | (np.abs(points[:, 1]) < 1e-12))
+
+
+def test_ghosts_assigned_with_a_margin_are_the_exact_ghosts_after_motion_within_it():
+    # the small flume's walls: tank, lifting gate (a moving line with a concave corner on the floor while it touches
+    # it), floor and the girder's convex corners; water points anywhere near them
+    from helpers import SMALL_FLUME
+
+    from parsph import geometry
+    from parsph.config import validate
+    case = validate(SMALL_FLUME)
+    walls = Walls(geometry.build(case).segments, case.sph.spacing)
+    rng = np.random.default_rng(4)
+    n = 12000
+    # a third along the whole bed, a third round the gate, a third round the girder
+    x = np.concatenate([rng.uniform(-0.45, 1.05, n // 3), rng.uniform(-0.03, 0.03, n // 3),
+                        rng.uniform(0.35, 0.5, n // 3)])
+    y = np.concatenate([rng.uniform(-0.01, 0.03, n // 3), rng.uniform(-0.01, 0.3, n // 3),
+                        rng.uniform(0.0, 0.07, n // 3)])
+    margin = 0.002
+    reach = 2.0 * case.smoothing_length
+    # the walls move by under half the margin (the gate lifts by 0.9 mm), the particles likewise
+    walls.move_to(0.0)
+    start, tangent, normal, extent, _, _, corners = walls.kernel_arrays()
+    kind = np.full(n, FLUID, np.int8)
+    counts = count_ghosts(x, y, kind, n, FLUID, start, tangent, normal, extent, corners, reach, margin)
+    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    total = n + int(counts.sum())
+    parent, first_line, second_line = (np.zeros(total, np.int64) for _ in range(3))
+    assign_ghosts(x, y, kind, counts, offsets, n, FLUID, start, tangent, normal, extent, corners, reach, margin,
+                  parent, first_line, second_line)
+    angle = rng.uniform(0.0, 2.0 * np.pi, n)
+    step = 0.49 * margin * rng.random(n)
+    x_now, y_now = x + step * np.cos(angle), y + step * np.sin(angle)
+    walls.move_to(0.49 * margin / np.abs(walls.velocity).max())
+    start, tangent, normal, extent, velocity, body, corners = walls.kernel_arrays()
+    arrays = {k: np.zeros(total) for k in ("x", "y", "vx", "vy", "rho", "p")}
+    arrays["x"][:n], arrays["y"][:n] = x_now, y_now
+    kinds, bodies = np.zeros(total, np.int8), np.zeros(total, np.int16)
+    place_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], kinds, bodies, n,
+                 total, parent, first_line, second_line, GHOST, WALL, start, tangent, normal, extent, velocity, body,
+                 corners, reach, True, np.zeros((total, 4)), 0.0)
+    active = kinds[n:] == GHOST
+    placed = np.stack([parent[n:][active], arrays["x"][n:][active], arrays["y"][n:][active]], axis=1)
+    exact, _, exact_parent, _, _ = ghosts_of(walls, x_now, y_now, np.zeros(n), np.zeros(n), reach)
+    expected = np.stack([exact_parent[n:], exact["x"][n:], exact["y"][n:]], axis=1)
+    # many ghosts, corners' among them, and rows that became inactive
+    assert len(expected) > 1000 and np.count_nonzero(second_line[n:][active] >= 0) > 5
+    assert np.count_nonzero(~active) > 50
+    assert np.array_equal(placed[np.lexsort(placed.T[::-1])], expected[np.lexsort(expected.T[::-1])])
