@@ -132,7 +132,10 @@ class ForceEvaluation:
             # computed: a rank then waits only if its neighbour is late by more than the rest of pass 1
             sent_first, rest = domain.split_rows(P.n_owned)
         n_targets = len(sent_first) + len(rest)
-        listed = buffer("listed", n_targets, np.int32, shape=(self.list_room,))
+        # with a skin, pass 2 walks the candidates (those beyond the reach add exact zeros), so pass 1's list of
+        # the neighbours is not kept: a one-slot table, which every candidate overwrites
+        kept = self.skin > 0.0
+        listed = buffer("listed", n_targets, np.int32, shape=(1 if kept else self.list_room,))
         n_listed = buffer("n_listed", n_targets, np.int32)
         with phase("pass 1"):
             self.pass_one(P, sent_first, listed, n_listed)
@@ -144,7 +147,7 @@ class ForceEvaluation:
             domain.finish_halo_update(P, pending)
         with phase("pass 1"):
             most = int(n_listed[:n_targets].max(initial=0))
-            while most >= self.list_room:
+            while not kept and most >= self.list_room:
                 # a particle has more neighbours than its row holds less the one slot pass 1 writes every
                 # candidate to: widen the table and list them all again
                 self.list_room = most + most // 4 + 1
@@ -163,8 +166,8 @@ class ForceEvaluation:
         with phase("pass 2"):
             particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
                              tau_yy)
-            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, listed, n_listed,
-                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
+            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body,
+                     *((self.candidates, self.n_candidates) if kept else (listed, n_listed)), c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
                      self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
         return n
