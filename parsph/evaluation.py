@@ -166,8 +166,9 @@ class ForceEvaluation:
         with phase("pass 2"):
             particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
                              tau_yy)
-            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body,
-                     *((self.candidates, self.n_candidates) if kept else (listed, n_listed)), c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
+            neighbours = (self.candidates, self.n_candidates) if kept else (listed, n_listed)
+            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, *neighbours,
+                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
                      self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
         return n
