@@ -90,10 +90,10 @@ class ForceEvaluation:
         self.list_time = 0.0
         self.list_builds = 0
         self.grid = CellGrid(*box, SUPPORT * self.h + self.skin)
-        # room per particle in pass 1's neighbour table: half as much again as a lattice's neighbours in the support,
-        # plus the virtual particles; widened whenever a particle has more. The candidates' table, which is kept,
-        # starts with a fifth more than a lattice's candidates, so that it holds no more memory than it must
-        self.list_room = int(1.5 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 8
+        # room per particle in pass 1's neighbour table: a quarter more than a lattice's neighbours in the support,
+        # plus the virtual particles, and the candidates' table a fifth more than a lattice's candidates; each is
+        # widened whenever a particle has more
+        self.list_room = int(1.25 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 8
         self.candidate_room = int(1.2 * math.pi * (SUPPORT * s.h_over_dx + case.parallel.neighbour_skin) ** 2) + 8
         self.candidates, self.n_candidates = np.zeros((0, 1), np.int32), np.zeros(0, np.int32)
         self.reaction = np.zeros((0, len(walls.bodies), 3))
@@ -132,10 +132,7 @@ class ForceEvaluation:
             # computed: a rank then waits only if its neighbour is late by more than the rest of pass 1
             sent_first, rest = domain.split_rows(P.n_owned)
         n_targets = len(sent_first) + len(rest)
-        # with a skin, pass 2 walks the candidates (those beyond the reach add exact zeros), so pass 1's list of
-        # the neighbours is not kept: a one-slot table, which every candidate overwrites
-        kept = self.skin > 0.0
-        listed = buffer("listed", n_targets, np.int32, shape=(1 if kept else self.list_room,))
+        listed = buffer("listed", n_targets, np.int32, shape=(self.list_room,))
         n_listed = buffer("n_listed", n_targets, np.int32)
         with phase("pass 1"):
             self.pass_one(P, sent_first, listed, n_listed)
@@ -147,7 +144,7 @@ class ForceEvaluation:
             domain.finish_halo_update(P, pending)
         with phase("pass 1"):
             most = int(n_listed[:n_targets].max(initial=0))
-            while not kept and most >= self.list_room:
+            while most >= self.list_room:
                 # a particle has more neighbours than its row holds less the one slot pass 1 writes every
                 # candidate to: widen the table and list them all again
                 self.list_room = most + most // 4 + 1
@@ -166,8 +163,7 @@ class ForceEvaluation:
         with phase("pass 2"):
             particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
                              tau_yy)
-            neighbours = (self.candidates, self.n_candidates) if kept else (listed, n_listed)
-            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, *neighbours,
+            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, listed, n_listed,
                      c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
                      self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction

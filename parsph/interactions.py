@@ -239,8 +239,7 @@ def particle_factors(constants, n, p, rho, sxx, sxy, syy, c_sound, p_over_rho2, 
 def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_listed, c_sound, p_over_rho2,
              tau_xx, tau_xy, tau_yy, correction_xx, correction_xy, correction_yy, body_center, ax, ay, reaction):
     """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles,
-    over the neighbours pass 1 listed, or over a table of candidates: those beyond the kernel's support, or beyond
-    r0 for virtual particles, add exact zeros.
+    over the neighbours pass 1 listed.
 
     Pressure, artificial viscosity and viscous stress act between water and water or ghost neighbours;
     virtual (WALL) neighbours act only through the repulsive force within r0. `reaction[i, b]` collects
