@@ -89,6 +89,10 @@ class ForceEvaluation:
         self.list_positions = (np.zeros(0), np.zeros(0))
         self.list_time = 0.0
         self.list_builds = 0
+        # the walls' fastest travel and fastest travel along their normals: their velocities are the run's
+        speeds = walls.velocity
+        self.wall_speed = float(np.max(np.hypot(speeds[:, 0], speeds[:, 1]), initial=0.0))
+        self.wall_normal_speed = float(np.max(np.abs(np.sum(speeds * walls.normal, axis=1)), initial=0.0))
         self.grid = CellGrid(*box, SUPPORT * self.h + self.skin)
         # room per particle in pass 1's neighbour table: a quarter more than a lattice's neighbours in the support,
         # plus the virtual particles, and the candidates' table a fifth more than a lattice's candidates; each is
@@ -121,7 +125,7 @@ class ForceEvaluation:
             with phase("neighbour search"):
                 g.build(P.x, P.y, n, P.kind, WALL)
                 if self.skin > 0.0:
-                    self.list_candidates(P)
+                    self.build_list(P)
             if self.skin > 0.0:
                 with phase("ghosts"):
                     self.place_ghosts(P, park=True)
@@ -185,15 +189,13 @@ class ForceEvaluation:
         if self.list_layout != P.layout:
             moved = math.inf
         else:
-            w = self.walls
-            elapsed = abs(w.time - self.list_time)
-            travel = float(np.max(np.hypot(w.velocity[:, 0], w.velocity[:, 1]), initial=0.0)) * elapsed
-            normal_travel = float(np.max(np.abs(np.sum(w.velocity * w.normal, axis=1)), initial=0.0)) * elapsed
+            elapsed = abs(self.walls.time - self.list_time)
             x_before, y_before = self.list_positions
-            moved = max(largest_displacement(P.n_owned, P.x, P.y, x_before, y_before) + normal_travel, travel)
+            moved = max(largest_displacement(P.n_owned, P.x, P.y, x_before, y_before)
+                        + self.wall_normal_speed * elapsed, self.wall_speed * elapsed)
         return domain.max(moved) > 0.5 * self.skin
 
-    def list_candidates(self, P):
+    def build_list(self, P):
         """Each target's candidate neighbours within the reach plus the skin, from the grid just built, and the
         positions and wall time they were listed at."""
         g = self.grid

@@ -318,7 +318,6 @@ def place_ghosts(x, y, vx, vy, rho, p, kind, body, first, last, parent, first_li
             x[g] = PARKED
             y[g] = PARKED
             kind[g] = parked_kind
-            body[g] = seg_body[a]
             continue
         gx, gy, gvx, gvy = _mirror(x[i], y[i], vx[i], vy[i], a, start, normal, velocity)
         r00, r01, r10, r11 = _reflection(normal[a, 0], normal[a, 1])

@@ -7,13 +7,12 @@ from parsph.walls import (Segment, Walls, assign_ghosts, copy_from_parents, coun
                           place_ghosts)
 
 
-def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0, margin=0.0):
-    """Run the ghost kernels on water particles at (x, y) with velocity (vx, vy); rows assigned with a margin are
-    placed with the exact rule, the inactive ones parked."""
+def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0):
+    """Run the ghost kernels on water particles at (x, y) with velocity (vx, vy)."""
     n = len(x)
     start, tangent, normal, extent, velocity, body, corners = walls.kernel_arrays()
     kind = np.full(n, FLUID, np.int8)
-    counts = count_ghosts(x, y, kind, n, FLUID, start, tangent, normal, extent, corners, reach, margin)
+    counts = count_ghosts(x, y, kind, n, FLUID, start, tangent, normal, extent, corners, reach, 0.0)
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
     total = n + int(counts.sum())
     arrays = {k: np.zeros(total) for k in ("x", "y", "vx", "vy", "rho", "p", "m")}
@@ -28,11 +27,11 @@ def ghosts_of(walls, x, y, vx, vy, reach, gravity_head=0.0, margin=0.0):
     first_line = np.zeros(total, np.int64)
     second_line = np.zeros(total, np.int64)
     reflection = np.zeros((total, 4))
-    assign_ghosts(x, y, kind, counts, offsets, n, FLUID, start, tangent, normal, extent, corners, reach, margin, parent,
+    assign_ghosts(x, y, kind, counts, offsets, n, FLUID, start, tangent, normal, extent, corners, reach, 0.0, parent,
                   first_line, second_line)
     place_ghosts(arrays["x"], arrays["y"], arrays["vx"], arrays["vy"], arrays["rho"], arrays["p"], kinds, bodies, n,
                  total, parent, first_line, second_line, GHOST, WALL, start, tangent, normal, extent, velocity, body,
-                 corners, reach, margin > 0.0, reflection, gravity_head)
+                 corners, reach, False, reflection, gravity_head)
     copy_from_parents(arrays, parent, n, total)
     return arrays, kinds, parent, reflection, counts
 
