@@ -221,6 +221,11 @@ class ForceEvaluation:
         self.list_layout = P.layout
         self.list_builds += 1
 
+    def drop_list(self):
+        """Build the neighbour list afresh at the next evaluation (a checkpoint does, so that the run continued
+        from it and the run going on take the same pairs in the same order)."""
+        self.list_layout = None
+
     def pass_one(self, P, rows, listed, n_listed):
         """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
         g = self.grid

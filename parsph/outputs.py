@@ -355,8 +355,7 @@ class ParticleOutput(Plugin):
 
 class Checkpoint(Plugin):
     """checkpoints/checkpoint_STEP.h5 every `every_steps` steps, every `every_minutes` of wall time, and when
-    a stop was requested (SIGTERM, SIGINT), each at the first step from then that is `Simulation.restartable_here`;
-    the newest `keep` are kept. `parsph restart FILE` continues."""
+    a stop was requested (SIGTERM, SIGINT); the newest `keep` are kept. `parsph restart FILE` continues."""
 
     name = "checkpoint"
 
@@ -378,9 +377,7 @@ class Checkpoint(Plugin):
         self.start(sim)
 
     def after_step(self, sim):
-        # a checkpoint that falls due waits for a state the run's restart continues to the bit
-        due = self.cadence.due(sim.time, sim.step_count, sim.wall_clock) or sim.stop_requested
-        if due and sim.restartable_here:
+        if self.cadence.due(sim.time, sim.step_count, sim.wall_clock) or sim.stop_requested:
             self.write(sim)
             self.cadence.done(sim.time, sim.wall_clock)
 
@@ -391,6 +388,7 @@ class Checkpoint(Plugin):
         path = self.folder / f"checkpoint_{sim.step_count:09d}.h5"
         states = {p.name: p.state() for p in self.plugins if p is not self}
         checkpoint.save(path, sim, self.mode, states)
+        sim.evaluation.drop_list()
         self.written.append(path)
         if sim.domain.rank == 0:
             for old in self.written[: -self.keep]:

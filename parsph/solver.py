@@ -13,7 +13,7 @@ from .evaluation import ForceEvaluation, PhaseTimers, Scratch
 from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_pressure
 from .health import BlowUp, blow_up_message, water_extremes
 from .integrator import drift, kick, shift, smooth_velocity
-from .ownership import SORT_INTERVAL, Redistribution, initial_state
+from .ownership import Redistribution, initial_state
 from .probes import Probes
 from .walls import Walls
 
@@ -123,13 +123,6 @@ class Simulation:
     def step_count(self) -> int:
         return self.counters.step
 
-    @property
-    def restartable_here(self) -> bool:
-        """Whether a checkpoint of this state continues as the run goes on, to the bit: always with the cells
-        scanned; with a neighbour list kept within a skin, whose build is not in a checkpoint, only where the next
-        step reorders the rows by cell, since both the run and its restart then build the list afresh."""
-        return self.evaluation.skin == 0.0 or self.step_count % SORT_INTERVAL == 0
-
     def evaluate(self) -> None:
         """Accelerations, density rates and XSPH sums of the owned water at the current (predicted) state."""
         n = self.evaluation.evaluate(self.particles, self.domain)
@@ -213,9 +206,8 @@ class Simulation:
 
         With `until` before the end time, the loop pauses there ("paused") without finalising the plugins, and
         a later call goes on (the benchmark times stretches of a run this way). A stop request (see
-        `stop_signalled`) ends the run after the first step from the one whose health check reduced it that is
-        `restartable_here` (at most SORT_INTERVAL - 1 steps later), the same step on every rank, once the plugins (a
-        checkpoint among them) have had that step.
+        `stop_signalled`) ends the run after the step whose health check reduced it, the same step on every rank,
+        once the plugins (a checkpoint among them) have had that step.
         """
         end = self.case.time.end_time if until is None else min(until, self.case.time.end_time)
         # the shortest step the loop takes to land on an output time, and the slack in reaching one: a millionth
@@ -242,7 +234,7 @@ class Simulation:
                         # else the next step would be shortened to land on a time already passed, forever
                         raise RuntimeError(f"output plugin {plugin.name} left its next output time at "
                                            f"{plugin.next_time:.9g} s, not after t = {self.time:.9g} s")
-                if self.stop_requested and self.restartable_here:
+                if self.stop_requested:
                     status = "interrupted"
                     break
         except BaseException as err:
