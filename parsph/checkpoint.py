@@ -50,14 +50,19 @@ def save(path, sim, mode, plugin_states):
     """Write a checkpoint of the state at the end of a step, by all ranks into one file.
 
     The accelerations and XSPH sums of the last evaluation drive the next step's first kick, so they are stored
-    with the other fields rather than recomputed.
+    with the other fields rather than recomputed; so is what the neighbour list was built from, for the continued
+    run to build the same list.
     """
+    particles = sim.particles
+    listed = sim.evaluation.list_state(particles)
+    if sim.domain.max(0.0 if listed else 1.0) > 0.0:
+        listed = {}  # every rank writes the same datasets
+    listed_time = {"listed_time": listed.pop("listed_time")} if listed else {}
     attrs = hdf5io.file_attributes(sim, **attributes(sim.domain, sim.counters, sim.ledger), cuts=sim.domain.cuts,
                                    must_migrate=sim.redistribution.must_migrate, plugins=json.dumps(plugin_states),
-                                   hdf5_mode=mode)
-    particles = sim.particles
-    hdf5io.write_particles(path, sim.domain.comm, mode, {name: particles.owned(name) for name in CHECKPOINT_FIELDS},
-                         attrs)
+                                   hdf5_mode=mode, **listed_time)
+    hdf5io.write_particles(path, sim.domain.comm, mode,
+                           {**{name: particles.owned(name) for name in CHECKPOINT_FIELDS}, **listed}, attrs)
 
 
 @dataclass
@@ -69,11 +74,14 @@ class RunState:
     ledger: ParticleLedger
     plugin_states: dict
     must_migrate: bool
+    # what the neighbour list was built from (ForceEvaluation.list_state), on the checkpoint's rank count only
+    listed: dict = field(default_factory=dict)
 
 
 def restore(path, domain):
-    """Read a checkpoint back: on its rank count each rank takes back its own rows and the cuts, so the run goes
-    on bit for bit; on another count the rows are spread evenly, re-cut and marked for migration."""
+    """Read a checkpoint back: on its rank count each rank takes back its own rows, the cuts and what its
+    neighbour list was built from, so the run goes on bit for bit; on another count the rows are spread evenly,
+    re-cut and marked for migration."""
     attrs = hdf5io.read_attrs(path)
     counts = np.asarray(attrs["rank_counts"])
     same_ranks = len(counts) == domain.size
@@ -85,12 +93,16 @@ def restore(path, domain):
     particles = ParticleSet(hi - lo)
     # a checkpoint from before a field was added lacks it: add_owned starts it at zero
     particles.add_owned(**hdf5io.read_fields(path, list(CHECKPOINT_FIELDS), slice(int(lo), int(hi)), missing_ok=True))
+    listed = {}
     if same_ranks:
         domain.set_cuts(attrs["cuts"])
         must_migrate = bool(attrs["must_migrate"])
+        if "listed_time" in attrs:
+            listed = {**hdf5io.read_fields(path, ["listed_x", "listed_y"], slice(int(lo), int(hi))),
+                      "listed_time": float(attrs["listed_time"])}
     else:
         domain.balance_cuts(particles.owned("x"), particles.owned("kind"))
         must_migrate = True
     first = domain.rank == 0
     return RunState(particles, record_from(RunCounters, attrs, first), record_from(ParticleLedger, attrs, first),
-                    json.loads(attrs["plugins"]), must_migrate)
+                    json.loads(attrs["plugins"]), must_migrate, listed)

@@ -104,31 +104,16 @@ class ForceEvaluation:
 
     def evaluate(self, P, domain):
         """One evaluation at the current (predicted) state of the particles P; returns the rows evaluated."""
-        g = self.grid
         phase = self.timers.phase
         buffer = self.scratch.get
         with phase("pressure"):
             equation_of_state(self.constants, P.n_owned, P.kind, P.rho, P.p)
         with phase("neighbour search"):
             rebuild = self.list_is_stale(P, domain)
-        with phase("halo"):
-            if rebuild:
-                domain.exchange_halo(P)
-            else:
-                domain.refresh_halo(P)
-        with phase("ghosts"):
-            self.make_ghosts(P, rebuild)
+        self.gather_neighbours(P, domain, rebuild)
         with phase("pressure"):
             self.rho_diffused = self.diffused_density(P)
         n = P.n_total
-        if rebuild:
-            with phase("neighbour search"):
-                g.build(P.x, P.y, n, P.kind, WALL)
-                if self.skin > 0.0:
-                    self.build_list(P)
-            if self.skin > 0.0:
-                with phase("ghosts"):
-                    self.place_ghosts(P, park=True)
         if self.wide_halo:
             sent_first, rest = np.zeros(0, np.int64), np.arange(P.n_owned + P.n_halo)
         else:
@@ -172,6 +157,26 @@ class ForceEvaluation:
                      self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
         return n
+
+    def gather_neighbours(self, P, domain, rebuild):
+        """The halo and ghost rows, and with `rebuild` the grid and the list: chosen afresh from the particles'
+        places now, or else the rows of the last build with their values now."""
+        phase = self.timers.phase
+        with phase("halo"):
+            if rebuild:
+                domain.exchange_halo(P)
+            else:
+                domain.refresh_halo(P)
+        with phase("ghosts"):
+            self.make_ghosts(P, rebuild)
+        if rebuild:
+            with phase("neighbour search"):
+                self.grid.build(P.x, P.y, P.n_total, P.kind, WALL)
+                if self.skin > 0.0:
+                    self.build_list(P)
+            if self.skin > 0.0:
+                with phase("ghosts"):
+                    self.place_ghosts(P, park=True)
 
     def list_is_stale(self, P, domain):
         """Whether the neighbour list must be built again, the same answer on every rank: always without a skin;
@@ -221,10 +226,27 @@ class ForceEvaluation:
         self.list_layout = P.layout
         self.list_builds += 1
 
-    def drop_list(self):
-        """Build the neighbour list afresh at the next evaluation (a checkpoint does, so that the run continued
-        from it and the run going on take the same pairs in the same order)."""
-        self.list_layout = None
+    def list_state(self, P):
+        """What a checkpoint keeps of the neighbour list: the owned rows' places and the wall time it was built
+        at, while it is the list of these rows ({} without a skin or before a build)."""
+        if self.skin == 0.0 or self.list_layout != P.layout:
+            return {}
+        x_before, y_before = self.list_positions
+        return {"listed_x": x_before[: P.n_owned], "listed_y": y_before[: P.n_owned], "listed_time": self.list_time}
+
+    def restore_list(self, P, domain, listed_x, listed_y, listed_time):
+        """Build the list (with the halo, ghost rows and grid) as the run that wrote a checkpoint built it, from
+        the owned rows' places and the wall time of `list_state`, then put the particles and walls back at now
+        (collective). The continued run then takes the same pairs in the same order as the run going on: a list
+        built afresh at the restart would sum them in another order, and the runs would part in the round-off."""
+        x_now, y_now, time_now = P.owned("x").copy(), P.owned("y").copy(), self.walls.time
+        P.owned("x")[:] = listed_x
+        P.owned("y")[:] = listed_y
+        self.walls.move_to(listed_time)
+        self.gather_neighbours(P, domain, rebuild=True)
+        P.owned("x")[:] = x_now
+        P.owned("y")[:] = y_now
+        self.walls.move_to(time_now)
 
     def pass_one(self, P, rows, listed, n_listed):
         """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""

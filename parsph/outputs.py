@@ -388,7 +388,6 @@ class Checkpoint(Plugin):
         path = self.folder / f"checkpoint_{sim.step_count:09d}.h5"
         states = {p.name: p.state() for p in self.plugins if p is not self}
         checkpoint.save(path, sim, self.mode, states)
-        sim.evaluation.drop_list()
         self.written.append(path)
         if sim.domain.rank == 0:
             for old in self.written[: -self.keep]:

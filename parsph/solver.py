@@ -76,6 +76,8 @@ class Simulation:
         self.redistribution = Redistribution(case, self.box, self.walls.virtual_particle_limits(), self.ledger,
                                              self.domain, self.evaluation.grid, self.timers, state.must_migrate)
         self.walls.move_to(self.time)
+        if state.listed and self.evaluation.skin > 0.0:
+            self.evaluation.restore_list(self.particles, self.domain, **state.listed)
         if checkpoint_path is None:
             if case.sph.packing_iterations:
                 self.pack_start(geo.surface_height)

@@ -389,13 +389,15 @@ def wait_for(predicate, process, timeout=120):
 
 @pytest.fixture(scope="module")
 def interrupted(tmp_path_factory):
-    """An uninterrupted 2-rank run, and the same run stopped by SIGTERM after its first checkpoint."""
+    """An uninterrupted 2-rank run, and the same run stopped by SIGTERM after its first checkpoint. The stopped run
+    checkpoints every 37 steps, the whole run every 100: a checkpoint must not change the run that writes it, and
+    one written between the neighbour list's builds (every 10 steps here) is restarted from mid-list."""
     folder = tmp_path_factory.mktemp("restart")
     case = write_case(folder, merged(DAM_BREAK, time={"end_time": 0.3}, output={
         "particles_interval": 0.05, "checkpoint_interval": 100, "checkpoint_keep": 1000, "vtk": False}))
     run_parsph(2, "run", case, "--out", folder / "whole", "--quiet")
     stopped = folder / "stopped"
-    process = start_run(["run", case, "--out", stopped, "--quiet"])
+    process = start_run(["run", case, "--out", stopped, "--quiet", "--set", "output.checkpoint_interval=37"])
     wait_for(lambda: list((stopped / "checkpoints").glob("checkpoint_*.h5")), process)
     deadline = time.monotonic() + 120
     while True:
@@ -420,13 +422,13 @@ def test_sigterm_writes_a_checkpoint_and_stops_cleanly(interrupted):
     assert "SIGTERM received" in stderr and f"parsph restart {newest}" in stderr
 
 
-def test_a_restart_on_the_same_ranks_continues_the_run_to_round_off(interrupted):
+def test_a_restart_on_the_same_ranks_continues_the_run_bit_for_bit(interrupted):
     whole, stopped, _ = interrupted
     newest = sorted((stopped / "checkpoints").glob("*.h5"))[-1]
     run_parsph(2, "restart", newest, "--quiet")
     assert json.loads((stopped / "run.json").read_text())["status"] == "completed"
     final = sorted((whole / "particles").glob("*.h5"))[-1].name
-    assert_same_state(read_fields(whole / "particles" / final), read_fields(stopped / "particles" / final), 1e-12)
+    assert_same_state(read_fields(whole / "particles" / final), read_fields(stopped / "particles" / final), 0.0)
     for series in ("diagnostics.csv", "series.h5"):
         assert (stopped / series).exists()
     assert (stopped / "diagnostics.csv").read_text() == (whole / "diagnostics.csv").read_text()
