@@ -122,7 +122,7 @@ class ForceEvaluation:
             sent_first, rest = domain.split_rows(P.n_owned)
         n_targets = len(sent_first) + len(rest)
         listed = buffer("listed", n_targets, np.int32, shape=(self.list_room,))
-        n_listed = buffer("n_listed", n_targets, np.int32)
+        n_listed = buffer("n_listed", n_targets, np.int32, shape=(2,))
         with phase("pass 1"):
             self.pass_one(P, sent_first, listed, n_listed)
         with phase("strain exchange"):
@@ -132,7 +132,7 @@ class ForceEvaluation:
         with phase("strain exchange"):
             domain.finish_halo_update(P, pending)
         with phase("pass 1"):
-            most = int(n_listed[:n_targets].max(initial=0))
+            most = int(n_listed[:n_targets].sum(axis=1).max(initial=0))
             while most >= self.list_room:
                 # a particle has more neighbours than its row holds less the one slot pass 1 writes every
                 # candidate to: widen the table and list them all again
@@ -140,7 +140,7 @@ class ForceEvaluation:
                 self.scratch.drop("listed")
                 listed = buffer("listed", n_targets, np.int32, shape=(self.list_room,))
                 self.pass_one(P, np.arange(n_targets), listed, n_listed)
-                most = int(n_listed[:n_targets].max(initial=0))
+                most = int(n_listed[:n_targets].sum(axis=1).max(initial=0))
         with phase("ghosts"):
             mirror_tensor(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
             if self.constants.renormalise:

@@ -55,6 +55,9 @@ class KernelConstants(NamedTuple):
 # particles at a jitter of 0.15 spacings, 1.026 on a square lattice
 CORRECTION_FULL = 0.8
 CORRECTION_NONE = 0.6
+# a distance below any spacing, in smoothing lengths: keeps dW/dr / r finite for a pair at one place (whose terms
+# vanish: x_i - x_j = 0)
+TINY_SEPARATION = 1e-9
 
 
 @numba.njit(inline="always", fastmath=True, cache=True)
@@ -68,6 +71,39 @@ def gradient_correction(mxx, mxy, myy):
     inv_det = 1.0 / det
     rest = 1.0 - weight
     return rest + weight * myy * inv_det, -weight * mxy * inv_det, rest + weight * mxx * inv_det
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h, norm, r_tiny, diffusion,
+              shifting, renormalise):
+    """Pass 1's sums with the water or ghost neighbour j added: (laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx,
+    ry, mxx, mxy, myy, filled), in pass_one's notation."""
+    laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled = sums
+    dx = xi - x[j]
+    dy = yi - y[j]
+    r = max(math.sqrt(dx * dx + dy * dy), r_tiny)
+    dvx = vx[j] - vxi
+    dvy = vy[j] - vyi
+    volume = m[j] / rho[j]
+    f = kernel_dwdr(r, h, norm) / r * volume
+    if diffusion > 0.0:
+        laplacian += (fi - rho_diffused[j]) * f
+    wx = f * dx
+    wy = f * dy
+    wk = kernel_w(r, h, norm)
+    if shifting:
+        cx += wx
+        cy += wy
+        rx += (rho[j] - rhoi) * wx
+        ry += (rho[j] - rhoi) * wy
+        filled += wk * volume
+    if renormalise:
+        mxx -= dx * wx
+        mxy -= dx * wy
+        myy -= dy * wy
+    w = wk * m[j] / (0.5 * (rhoi + rho[j]))
+    return (laplacian, gxx + dvx * wx, gxy + dvy * wx, gyx + dvx * wy, gyy + dvy * wy, sx + w * dvx, sy + w * dvy,
+            cx, cy, rx, ry, mxx, mxy, myy, filled)
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -102,10 +138,14 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
     amplify a one-sided sum, so L is blended to the identity as det M falls from CORRECTION_FULL to
     CORRECTION_NONE. Without: L = I.
 
-    The same scan lists, for pass 2, the neighbours each particle interacts with: water and ghosts within
-    2h, virtual (WALL) particles within r0. Row i of `listed` holds the first of them and n_listed[i] their
-    number; the row's last slot takes every candidate's write once the row is full, so when n_listed[i]
-    reaches the row's length the caller widens the table and repeats the pass.
+    The candidates are first listed, for these sums and pass 2, as the neighbours each particle interacts with:
+    water and ghosts within 2h, virtual (WALL) particles within r0. Row i of `listed` holds its n_listed[i, 0]
+    water neighbours from the front and its n_listed[i, 1] ghosts and virtual particles from the back, before the
+    row's last slot, which takes every candidate that is not a neighbour: the listing has no branch, and the sums
+    then walk the water without asking each neighbour's kind, which made pass 1 28 % faster and pass 2 35 % on
+    condition I's tank (docs/performance.md, session 18). A row whose neighbours do not fit leaves its sums
+    undone: when n_listed[i, 0] + n_listed[i, 1] reaches the row's length the caller widens the table and repeats
+    the pass.
     """
     h = constants.h
     r0 = constants.r0
@@ -115,40 +155,21 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
     norm = kernel_norm(h, DIMENSION)
     reach2 = (SUPPORT * h) ** 2
     r0_2 = r0 * r0
-    # below any spacing: keeps dW/dr / r finite for a particle and itself (whose terms vanish: v_j - v_i = 0)
-    r_tiny = 1e-9 * h
+    r_tiny = TINY_SEPARATION * h
     last = listed.shape[1] - 1
     from_table = len(n_candidates) > 0
     table = candidates.reshape(-1)
     room = candidates.shape[1]
     for t in numba.prange(len(targets)):
         i = targets[t]
-        n_listed[i] = 0
+        n_listed[i, 0] = 0
+        n_listed[i, 1] = 0
         if kind[i] != FLUID:
             continue
         xi = x[i]
         yi = y[i]
-        vxi = vx[i]
-        vyi = vy[i]
-        rhoi = rho[i]
-        fi = rho_diffused[i]
-        laplacian = 0.0
-        gxx = 0.0
-        gxy = 0.0
-        gyx = 0.0
-        gyy = 0.0
-        sx = 0.0
-        sy = 0.0
-        cx = 0.0
-        cy = 0.0
-        rx = 0.0
-        ry = 0.0
-        mxx = 0.0
-        mxy = 0.0
-        myy = 0.0
-        filled = m[i] / rhoi * kernel_w(0.0, h, norm)
-        count = 0
-        n_list = 0
+        front = 0
+        back = 0
         if from_table:
             first_row, end_row, first_col, last_col = 0, 1, 0, 0
         else:
@@ -164,41 +185,33 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
                 dx = xi - x[j]
                 dy = yi - y[j]
                 r2 = dx * dx + dy * dy
-                wall = kind[j] == WALL
-                near = (r2 < (r0_2 if wall else reach2)) & (j != i)
-                # every candidate is written at the list's end, which moves on only for a neighbour: no branch
-                listed[i, min(n_list, last)] = j
-                n_list += near
-                if wall or not near:
-                    continue
+                water = kind[j] == FLUID
+                near = (r2 < (r0_2 if kind[j] == WALL else reach2)) & (j != i)
+                slot = min(front, last) if water else max(last - 1 - back, 0)
+                listed[i, slot if near else last] = j
+                front += near & water
+                back += near & (not water)
+        n_listed[i, 0] = front
+        n_listed[i, 1] = back
+        if front + back > last:
+            continue
+        vxi = vx[i]
+        vyi = vy[i]
+        rhoi = rho[i]
+        fi = rho_diffused[i]
+        own_volume = m[i] / rhoi * kernel_w(0.0, h, norm)
+        sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, own_volume)
+        for k in range(front):
+            sums = pair_sums(sums, listed[i, k], xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h,
+                             norm, r_tiny, diffusion, shifting, renormalise)
+        count = front
+        for k in range(last - back, last):
+            j = listed[i, k]
+            if kind[j] != WALL:
+                sums = pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h, norm,
+                                 r_tiny, diffusion, shifting, renormalise)
                 count += 1
-                r = max(math.sqrt(r2), r_tiny)
-                dvx = vx[j] - vxi
-                dvy = vy[j] - vyi
-                f = kernel_dwdr(r, h, norm) / r * m[j] / rho[j]
-                if diffusion > 0.0:
-                    laplacian += (fi - rho_diffused[j]) * f
-                wx = f * dx
-                wy = f * dy
-                if shifting:
-                    cx += wx
-                    cy += wy
-                    rx += (rho[j] - rhoi) * wx
-                    ry += (rho[j] - rhoi) * wy
-                if renormalise:
-                    mxx -= dx * wx
-                    mxy -= dx * wy
-                    myy -= dy * wy
-                gxx += dvx * wx
-                gxy += dvy * wx
-                gyx += dvx * wy
-                gyy += dvy * wy
-                wk = kernel_w(r, h, norm)
-                if shifting:
-                    filled += wk * m[j] / rho[j]
-                w = wk * m[j] / (0.5 * (rhoi + rho[j]))
-                sx += w * dvx
-                sy += w * dvy
+        laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled = sums
         div = gxx + gyy
         drho[i] = -rhoi * div + diffusion * laplacian
         sxx[i] = 2.0 * gxx - 2.0 / 3.0 * div
@@ -216,7 +229,6 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
         correction_xy[i] = lxy
         correction_yy[i] = lyy
         n_neigh[i] = count
-        n_listed[i] = n_list
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -235,11 +247,45 @@ def particle_factors(constants, n, p, rho, sxx, sxy, syy, c_sound, p_over_rho2, 
         tau_yy[i] = mu * inv_rho2 * syy[i]
 
 
+@numba.njit(inline="always", fastmath=True, cache=True)
+def pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, lxx, lxy, lyy,
+               correction_xx, correction_xy, correction_yy, h, norm, r_tiny, alpha, beta, renormalise):
+    """The acceleration of water particle i from water or ghost neighbour j at offset (dx, dy) = x_i - x_j: pressure,
+    artificial viscosity and viscous stress, with the gradient correction L_i = (lxx, lxy, lyy) when renormalising
+    (see pass_two). A neighbour at i's very place (a ghost of a particle on its wall line) adds nothing."""
+    r = max(math.sqrt(r2), r_tiny)
+    f = kernel_dwdr(r, h, norm) / r
+    dvx = vx[i] - vx[j]
+    dvy = vy[i] - vy[j]
+    visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (c_sound[i] + c_sound[j]), 0.5 * (rho[i] + rho[j]),
+                                alpha, beta)
+    if renormalise:
+        # the gradient corrected at either end; each end's pressure takes the other end's
+        ix = f * (lxx * dx + lxy * dy)
+        iy = f * (lxy * dx + lyy * dy)
+        jx = f * (correction_xx[j] * dx + correction_xy[j] * dy)
+        jy = f * (correction_xy[j] * dx + correction_yy[j] * dy)
+        wx = 0.5 * (ix + jx)
+        wy = 0.5 * (iy + jy)
+        push_x = p_over_rho2[i] * jx + p_over_rho2[j] * ix + visc * wx
+        push_y = p_over_rho2[i] * jy + p_over_rho2[j] * iy + visc * wy
+    else:
+        wx = f * dx
+        wy = f * dy
+        scalar = p_over_rho2[i] + p_over_rho2[j] + visc
+        push_x = scalar * wx
+        push_y = scalar * wy
+    txx = tau_xx[i] + tau_xx[j]
+    txy = tau_xy[i] + tau_xy[j]
+    tyy = tau_yy[i] + tau_yy[j]
+    return m[j] * (-push_x + txx * wx + txy * wy), m[j] * (-push_y + txy * wx + tyy * wy)
+
+
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_listed, c_sound, p_over_rho2,
              tau_xx, tau_xy, tau_yy, correction_xx, correction_xy, correction_yy, body_center, ax, ay, reaction):
     """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles,
-    over the neighbours pass 1 listed.
+    over the neighbours pass 1 listed: the water first, then the ghosts and virtual particles.
 
     Pressure, artificial viscosity and viscous stress act between water and water or ghost neighbours;
     virtual (WALL) neighbours act only through the repulsive force within r0. `reaction[i, b]` collects
@@ -265,7 +311,9 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
     gy = constants.gy
     renormalise = constants.renormalise
     norm = kernel_norm(h, DIMENSION)
+    r_tiny = TINY_SEPARATION * h
     n_bodies = reaction.shape[1]
+    last = listed.shape[1] - 1
     for i in numba.prange(n_targets):
         for b in range(n_bodies):
             reaction[i, b, 0] = 0.0
@@ -280,7 +328,17 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
         lyy = correction_yy[i]
         accx = 0.0
         accy = 0.0
-        for k in range(n_listed[i]):
+        # the water: no kind to ask and nothing stored, so the loop stays tight
+        for k in range(n_listed[i, 0]):
+            j = listed[i, k]
+            dx = xi - x[j]
+            dy = yi - y[j]
+            fx, fy = pair_force(i, j, dx, dy, dx * dx + dy * dy, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
+                                tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm,
+                                r_tiny, alpha, beta, renormalise)
+            accx += fx
+            accy += fy
+        for k in range(last - n_listed[i, 1], last):
             j = listed[i, k]
             dx = xi - x[j]
             dy = yi - y[j]
@@ -291,43 +349,13 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
                 fy = fr * dy
                 px = x[j]
                 py = y[j]
-            elif r2 > 0.0:
-                r = math.sqrt(r2)
-                f = kernel_dwdr(r, h, norm) / r
-                dvx = vx[i] - vx[j]
-                dvy = vy[i] - vy[j]
-                visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (c_sound[i] + c_sound[j]),
-                                            0.5 * (rho[i] + rho[j]), alpha, beta)
-                if renormalise:
-                    # the gradient corrected at either end; each end's pressure takes the other end's
-                    ix = f * (lxx * dx + lxy * dy)
-                    iy = f * (lxy * dx + lyy * dy)
-                    jx = f * (correction_xx[j] * dx + correction_xy[j] * dy)
-                    jy = f * (correction_xy[j] * dx + correction_yy[j] * dy)
-                    wx = 0.5 * (ix + jx)
-                    wy = 0.5 * (iy + jy)
-                    push_x = p_over_rho2[i] * jx + p_over_rho2[j] * ix + visc * wx
-                    push_y = p_over_rho2[i] * jy + p_over_rho2[j] * iy + visc * wy
-                else:
-                    wx = f * dx
-                    wy = f * dy
-                    scalar = p_over_rho2[i] + p_over_rho2[j] + visc
-                    push_x = scalar * wx
-                    push_y = scalar * wy
-                txx = tau_xx[i] + tau_xx[j]
-                txy = tau_xy[i] + tau_xy[j]
-                tyy = tau_yy[i] + tau_yy[j]
-                fx = m[j] * (-push_x + txx * wx + txy * wy)
-                fy = m[j] * (-push_y + txy * wx + tyy * wy)
-                if kind[j] == FLUID:
-                    accx += fx
-                    accy += fy
-                    continue
+            else:
+                fx, fy = pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy,
+                                    tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm,
+                                    r_tiny, alpha, beta, renormalise)
                 # a ghost: its force on i is reacted by the wall line, midway to the parent's image
                 px = 0.5 * (xi + x[j])
                 py = 0.5 * (yi + y[j])
-            else:
-                continue
             accx += fx
             accy += fy
             bj = body[j]

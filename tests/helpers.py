@@ -115,12 +115,13 @@ def disordered_block(seed, dx=0.005, h_over_dx=1.0, side=24):
 
 
 def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, renormalise=False, skin=0.0,
-                  listed_at=None):
+                  listed_at=None, kind=None, room=64):
     """Pass 1's outputs (drho, strain rates, XSPH sums, gradient correction) for water particles with no wall
-    anywhere near, and its neighbour table (`listed`, `n_listed`); with a skin, over a table of the candidates
-    within 2h + skin of the positions `listed_at` (default: x, y) instead of the cells."""
+    anywhere near (or of the kinds `kind`), and its neighbour table (`listed`, `n_listed`, `room` slots a row);
+    with a skin, over a table of the candidates within 2h + skin of the positions `listed_at` (default: x, y)
+    instead of the cells."""
     n = len(x)
-    kind = np.full(n, FLUID, np.int8)
+    kind = np.full(n, FLUID, np.int8) if kind is None else kind
     candidates, n_candidates = np.zeros((n, 64), np.int32), np.zeros(n if skin > 0.0 else 0, np.int32)
     if skin > 0.0:
         x_listed, y_listed = (x, y) if listed_at is None else listed_at
@@ -134,7 +135,7 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, ren
     out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
                                     "concentration", "density_along_shift", "correction_xx", "correction_xy",
                                     "correction_yy")}
-    listed, n_listed, n_neigh = np.zeros((n, 64), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32)
+    listed, n_listed, n_neigh = np.zeros((n, room), np.int32), np.zeros((n, 2), np.int32), np.zeros(n, np.int32)
     pass_one(kernel_constants(h, diffusion=diffusion, shifting=True, renormalise=renormalise), np.arange(n), x, y,
              vx, vy, rho, m, kind, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
              candidates, n_candidates, out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"],
@@ -143,6 +144,13 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, ren
              rho if rho_diffused is None else rho_diffused)
     out["listed"], out["n_listed"] = listed, n_listed
     return out
+
+
+def listed_neighbours(listed, n_listed, i):
+    """Row i of pass 1's neighbour table: its water neighbours (from the front) and its ghosts and virtual
+    particles (from the back, before the last slot)."""
+    last = listed.shape[1] - 1
+    return listed[i, : n_listed[i, 0]], listed[i, last - n_listed[i, 1] : last]
 
 
 def kernel_constants(h, **replaced):

@@ -2,9 +2,10 @@
 skin finds what the cell scan finds."""
 import numpy as np
 import pytest
-from helpers import disordered_block, pass_one_sums
+from helpers import disordered_block, kernel_constants, listed_neighbours, pass_one_sums
 
 from parsph.neighbours import CellGrid, count_pairs_within
+from parsph.particles import FLUID, GHOST, WALL
 
 
 def brute_force_counts(x, y, radius):
@@ -86,5 +87,35 @@ def test_pass_one_over_candidates_within_a_skin_gives_the_cell_scans_sums_and_ne
     for name in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "concentration", "correction_xx"):
         assert np.allclose(table[name], cells[name], rtol=1e-12, atol=1e-12 * np.abs(cells[name]).max()), name
     for i in range(len(x)):
-        assert sorted(table["listed"][i, : table["n_listed"][i]]) == sorted(cells["listed"][i, : cells["n_listed"][i]])
-    assert cells["n_listed"].mean() > 8
+        water, others = listed_neighbours(table["listed"], table["n_listed"], i)
+        water_by_cells, others_by_cells = listed_neighbours(cells["listed"], cells["n_listed"], i)
+        assert sorted(water) == sorted(water_by_cells) and len(others) == len(others_by_cells) == 0
+    assert cells["n_listed"][:, 0].mean() > 8
+
+
+@pytest.mark.parametrize("room", [64, 12])
+def test_pass_one_lists_water_in_front_and_ghosts_and_virtual_particles_behind_and_sums_ghosts_like_water(room):
+    x, y, vx, vy, rho, m, h = disordered_block(11)
+    n = len(x)
+    kind = np.random.default_rng(5).choice(np.array([FLUID, GHOST, WALL], np.int8), n, p=[0.75, 0.15, 0.1])
+    out = pass_one_sums(x, y, vx, vy, rho, m, h, kind=kind, room=room)
+    d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
+    np.fill_diagonal(d2, np.inf)
+    r0 = kernel_constants(h).r0
+    fitted = 0
+    for i in np.flatnonzero(kind == FLUID):
+        water, others = (set(row.tolist()) for row in listed_neighbours(out["listed"], out["n_listed"], i))
+        expected_water = set(np.flatnonzero((d2[i] < (2 * h) ** 2) & (kind == FLUID)).tolist())
+        expected_others = set(np.flatnonzero(((d2[i] < (2 * h) ** 2) & (kind == GHOST))
+                                             | ((d2[i] < r0 ** 2) & (kind == WALL))).tolist())
+        assert out["n_listed"][i].tolist() == [len(expected_water), len(expected_others)]
+        if out["n_listed"][i].sum() < room:  # else the row overflowed and the caller widens the table
+            assert water == expected_water and others == expected_others
+            fitted += 1
+    assert fitted > 50 and (room == 64) == (fitted == np.count_nonzero(kind == FLUID))
+    # the same sums with the ghosts labelled water: ghosts are pass 1's neighbours like water, walls are not
+    as_water = pass_one_sums(x, y, vx, vy, rho, m, h, kind=np.where(kind == GHOST, FLUID, kind).astype(np.int8))
+    targets = (kind == FLUID) & (out["n_listed"].sum(axis=1) < room)
+    for name in ("drho", "sxx", "sxy", "xsph_x", "concentration"):
+        scale = np.abs(as_water[name][targets]).max()
+        assert np.allclose(out[name][targets], as_water[name][targets], rtol=0.0, atol=1e-12 * scale), name

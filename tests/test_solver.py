@@ -34,7 +34,7 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     # the cells scanned, no table of candidates
     args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span, np.zeros((2, 1), np.int32),
             np.zeros(0, np.int32))
-    listed, n_listed = np.zeros((2, 8), np.int32), np.zeros(2, np.int32)
+    listed, n_listed = np.zeros((2, 8), np.int32), np.zeros((2, 2), np.int32)
     # no viscous stress: a receding pair then feels nothing at p = 0
     constants = kernel_constants(h, strength=10.0, viscosity=0.0)
     pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, kind, *args, out["drho"], out["sxx"], out["sxy"],
