@@ -74,7 +74,7 @@ def gradient_correction(mxx, mxy, myy):
 
 
 @numba.njit(inline="always", fastmath=True, cache=True)
-def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h, norm, r_tiny, diffusion,
+def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h, norm, r_tiny, diffusing,
               shifting, renormalise):
     """Pass 1's sums with the water or ghost neighbour j added: (laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx,
     ry, mxx, mxy, myy, filled), in pass_one's notation."""
@@ -86,7 +86,7 @@ def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_dif
     dvy = vy[j] - vyi
     volume = m[j] / rho[j]
     f = kernel_dwdr(r, h, norm) / r * volume
-    if diffusion > 0.0:
+    if diffusing:
         laplacian += (fi - rho_diffused[j]) * f
     wx = f * dx
     wy = f * dy
@@ -104,6 +104,35 @@ def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_dif
     w = wk * m[j] / (0.5 * (rhoi + rho[j]))
     return (laplacian, gxx + dvx * wx, gxy + dvy * wx, gyx + dvx * wy, gyy + dvy * wy, sx + w * dvx, sy + w * dvy,
             cx, cy, rx, ry, mxx, mxy, myy, filled)
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def list_neighbours(i, candidates, start, end, front, back, xi, yi, x, y, kind, reach2, r0_2, listed, last):
+    """Row i of pass 1's table with the neighbours among candidates[start:end] added, without a branch: the water
+    at `front`, the ghosts and virtual particles at last - 1 - `back`, every other candidate in the last slot.
+    Returns the new (front, back)."""
+    for k in range(start, end):
+        j = candidates[k]
+        dx = xi - x[j]
+        dy = yi - y[j]
+        r2 = dx * dx + dy * dy
+        water = kind[j] == FLUID
+        near = (r2 < (r0_2 if kind[j] == WALL else reach2)) & (j != i)
+        slot = min(front, last) if water else max(last - 1 - back, 0)
+        listed[i, slot if near else last] = j
+        front += near & water
+        back += near & (not water)
+    return front, back
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def sums_over(sums, i, listed, first, end, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h, norm,
+              r_tiny, diffusing, shifting, renormalise):
+    """pair_sums over the water neighbours listed[i, first:end]."""
+    for k in range(first, end):
+        sums = pair_sums(sums, listed[i, k], xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h, norm,
+                         r_tiny, diffusing, shifting, renormalise)
+    return sums
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -150,6 +179,7 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
     h = constants.h
     r0 = constants.r0
     diffusion = constants.diffusion
+    diffusing = diffusion > 0.0
     shifting = constants.shifting
     renormalise = constants.renormalise
     norm = kernel_norm(h, DIMENSION)
@@ -168,29 +198,16 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
             continue
         xi = x[i]
         yi = y[i]
-        front = 0
-        back = 0
         if from_table:
-            first_row, end_row, first_col, last_col = 0, 1, 0, 0
+            front, back = list_neighbours(i, table, i * room, i * room + n_candidates[i], 0, 0, xi, yi, x, y, kind,
+                                          reach2, r0_2, listed, last)
         else:
+            front = back = 0
             first_row, end_row, first_col, last_col = stencil(cell_of[i], ncx, ncy, span)
-        for row in range(first_row, end_row):
-            if from_table:
-                start = i * room
-                end = start + n_candidates[i]
-            else:
+            for row in range(first_row, end_row):
                 start, end = row_range(row, first_col, last_col, ncx, cell_start)
-            for k in range(start, end):
-                j = table[k] if from_table else order[k]
-                dx = xi - x[j]
-                dy = yi - y[j]
-                r2 = dx * dx + dy * dy
-                water = kind[j] == FLUID
-                near = (r2 < (r0_2 if kind[j] == WALL else reach2)) & (j != i)
-                slot = min(front, last) if water else max(last - 1 - back, 0)
-                listed[i, slot if near else last] = j
-                front += near & water
-                back += near & (not water)
+                front, back = list_neighbours(i, order, start, end, front, back, xi, yi, x, y, kind, reach2, r0_2,
+                                              listed, last)
         n_listed[i, 0] = front
         n_listed[i, 1] = back
         if front + back > last:
@@ -201,15 +218,23 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, kind, cell_of, cell_start
         fi = rho_diffused[i]
         own_volume = m[i] / rhoi * kernel_w(0.0, h, norm)
         sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, own_volume)
-        for k in range(front):
-            sums = pair_sums(sums, listed[i, k], xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h,
-                             norm, r_tiny, diffusion, shifting, renormalise)
+        # the loop over the water compiled with the options as constants for the paper's scheme and the modern one:
+        # asked every pair, they cost the loop a third of its time
+        if not (diffusing or shifting or renormalise):
+            sums = sums_over(sums, i, listed, 0, front, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m,
+                             rho_diffused, h, norm, r_tiny, False, False, False)
+        elif diffusing and shifting and renormalise:
+            sums = sums_over(sums, i, listed, 0, front, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m,
+                             rho_diffused, h, norm, r_tiny, True, True, True)
+        else:
+            sums = sums_over(sums, i, listed, 0, front, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m,
+                             rho_diffused, h, norm, r_tiny, diffusing, shifting, renormalise)
         count = front
         for k in range(last - back, last):
             j = listed[i, k]
             if kind[j] != WALL:
                 sums = pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, rho_diffused, h, norm,
-                                 r_tiny, diffusion, shifting, renormalise)
+                                 r_tiny, diffusing, shifting, renormalise)
                 count += 1
         laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled = sums
         div = gxx + gyy
@@ -281,6 +306,24 @@ def pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau
     return m[j] * (-push_x + txx * wx + txy * wy), m[j] * (-push_y + txy * wx + tyy * wy)
 
 
+@numba.njit(inline="always", fastmath=True, cache=True)
+def water_forces(i, listed, n_water, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, lxx, lxy,
+                 lyy, correction_xx, correction_xy, correction_yy, h, norm, r_tiny, alpha, beta, renormalise):
+    """The sum of pair_force over the first n_water neighbours of row i, its water."""
+    accx = 0.0
+    accy = 0.0
+    for k in range(n_water):
+        j = listed[i, k]
+        dx = x[i] - x[j]
+        dy = y[i] - y[j]
+        fx, fy = pair_force(i, j, dx, dy, dx * dx + dy * dy, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
+                            tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm,
+                            r_tiny, alpha, beta, renormalise)
+        accx += fx
+        accy += fy
+    return accx, accy
+
+
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_listed, c_sound, p_over_rho2,
              tau_xx, tau_xy, tau_yy, correction_xx, correction_xy, correction_yy, body_center, ax, ay, reaction):
@@ -326,18 +369,16 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
         lxx = correction_xx[i]
         lxy = correction_xy[i]
         lyy = correction_yy[i]
-        accx = 0.0
-        accy = 0.0
-        # the water: no kind to ask and nothing stored, so the loop stays tight
-        for k in range(n_listed[i, 0]):
-            j = listed[i, k]
-            dx = xi - x[j]
-            dy = yi - y[j]
-            fx, fy = pair_force(i, j, dx, dy, dx * dx + dy * dy, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
-                                tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm,
-                                r_tiny, alpha, beta, renormalise)
-            accx += fx
-            accy += fy
+        # the water: no kind to ask and nothing stored, and the option compiled in as a constant (asked every pair,
+        # it cost the loop a third of its time)
+        if renormalise:
+            accx, accy = water_forces(i, listed, n_listed[i, 0], x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
+                                      tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h,
+                                      norm, r_tiny, alpha, beta, True)
+        else:
+            accx, accy = water_forces(i, listed, n_listed[i, 0], x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
+                                      tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h,
+                                      norm, r_tiny, alpha, beta, False)
         for k in range(last - n_listed[i, 1], last):
             j = listed[i, k]
             dx = xi - x[j]
