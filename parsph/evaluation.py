@@ -111,9 +111,11 @@ class ForceEvaluation:
         with phase("neighbour search"):
             rebuild = self.list_is_stale(P, domain)
         self.gather_neighbours(P, domain, rebuild)
+        n = P.n_total
         with phase("pressure"):
             self.rho_diffused = self.diffused_density(P)
-        n = P.n_total
+            self.volume = buffer("volume", n)
+            np.divide(P.m[:n], P.rho[:n], out=self.volume[:n])
         if self.wide_halo:
             sent_first, rest = np.zeros(0, np.int64), np.arange(P.n_owned + P.n_halo)
         else:
@@ -251,9 +253,9 @@ class ForceEvaluation:
     def pass_one(self, P, rows, listed, n_listed):
         """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
         g = self.grid
-        pass_one(self.constants, rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, g.cell_of, g.cell_start, g.order,
-                 g.ncx, g.ncy, g.span, self.candidates, self.n_candidates, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x,
-                 P.xsph_y, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.correction_xx,
+        pass_one(self.constants, rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, self.volume, P.kind, g.cell_of, g.cell_start,
+                 g.order, g.ncx, g.ncy, g.span, self.candidates, self.n_candidates, P.drho, P.sxx, P.sxy, P.syy,
+                 P.xsph_x, P.xsph_y, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.correction_xx,
                  P.correction_xy, P.correction_yy, P.n_neigh, listed, n_listed, self.rho_diffused)
 
     def diffused_density(self, P):

@@ -137,7 +137,7 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, ren
                                     "correction_yy")}
     listed, n_listed, n_neigh = np.zeros((n, room), np.int32), np.zeros((n, 2), np.int32), np.zeros(n, np.int32)
     pass_one(kernel_constants(h, diffusion=diffusion, shifting=True, renormalise=renormalise), np.arange(n), x, y,
-             vx, vy, rho, m, kind, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
+             vx, vy, rho, m, m / rho, kind, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
              candidates, n_candidates, out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"],
              out["grad_c_x"], out["grad_c_y"], out["concentration"], out["density_along_shift"], out["correction_xx"],
              out["correction_xy"], out["correction_yy"], n_neigh, listed, n_listed,

@@ -37,7 +37,7 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     listed, n_listed = np.zeros((2, 8), np.int32), np.zeros((2, 2), np.int32)
     # no viscous stress: a receding pair then feels nothing at p = 0
     constants = kernel_constants(h, strength=10.0, viscosity=0.0)
-    pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, kind, *args, out["drho"], out["sxx"], out["sxy"],
+    pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, m / rho, kind, *args, out["drho"], out["sxx"], out["sxy"],
              out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
              out["density_along_shift"], out["correction_xx"], out["correction_xy"], out["correction_yy"], n_neigh,
              listed, n_listed, rho)
