@@ -95,10 +95,11 @@ class ForceEvaluation:
         self.wall_normal_speed = float(np.max(np.abs(np.sum(speeds * walls.normal, axis=1)), initial=0.0))
         self.grid = CellGrid(*box, SUPPORT * self.h + self.skin)
         # room per particle in pass 1's neighbour table: a quarter more than a lattice's neighbours in the support,
-        # plus the virtual particles, and the candidates' table a fifth more than a lattice's candidates; each is
-        # widened whenever a particle has more
-        self.list_room = int(1.25 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 8
-        self.candidate_room = int(1.2 * math.pi * (SUPPORT * s.h_over_dx + case.parallel.neighbour_skin) ** 2) + 8
+        # plus three virtual particles, and the candidates' table a fifth more than a lattice's candidates; each is
+        # widened whenever a particle has more. The benchmark's dam break at h = 1.3 dx listed at most 25 neighbours
+        # and 28 candidates a particle (rooms 29 and 32), at h = dx 15 and 18 (rooms 18 and 21)
+        self.list_room = int(1.25 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 3
+        self.candidate_room = int(1.2 * math.pi * (SUPPORT * s.h_over_dx + case.parallel.neighbour_skin) ** 2) + 3
         self.candidates, self.n_candidates = np.zeros((0, 1), np.int32), np.zeros(0, np.int32)
         self.reaction = np.zeros((0, len(walls.bodies), 3))
 
