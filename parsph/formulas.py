@@ -48,8 +48,8 @@ def kernel_dwdr(r, h, norm):
 def tait_pressure(rho, rho0, b, gamma):
     """Tait equation of state p = B ((rho/rho0)^gamma - 1), eq. (9).
 
-    A whole gamma (the paper's 7) is raised by multiplications: pow() took the equation of state 5 times as long
-    (1.7 against 0.35 ms for condition I's 98 786 particles on one core).
+    A whole gamma (the paper's 7) is raised by multiplications: pow() took the equation of state 4-5 times as long
+    (1.7-2.7 against 0.35-0.65 ms for condition I's particles on one core).
     """
     ratio = rho / rho0
     power = ratio ** int(gamma) if gamma == math.floor(gamma) else ratio ** gamma

@@ -171,8 +171,9 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, volume, kind, cell_of, ce
     water and ghosts within 2h, virtual (WALL) particles within r0. Row i of `listed` holds its n_listed[i, 0]
     water neighbours from the front and its n_listed[i, 1] ghosts and virtual particles from the back, before the
     row's last slot, which takes every candidate that is not a neighbour: the listing has no branch, and the sums
-    then walk the water without asking each neighbour's kind, which made pass 1 28 % faster and pass 2 35 % on
-    condition I's tank (docs/performance.md, session 18). A row whose neighbours do not fit leaves its sums
+    then walk the water without asking each neighbour's kind or storing anything (on condition I's tank, with the
+    volumes read from an array, pass 1 took 13.6-14.8 ms against 16.3-19.2 ms and pass 2 about 12 ms against
+    17.2-18.7 ms: docs/performance.md, session 18). A row whose neighbours do not fit leaves its sums
     undone: when n_listed[i, 0] + n_listed[i, 1] reaches the row's length the caller widens the table and repeats
     the pass.
     """
