@@ -33,6 +33,12 @@ def dynamic_density(n, kind, y, rho, rho0, b, gamma, gravity, surface, out):
             out[i] = rho[i] - tait_density(rho0 * gravity * (surface - y[i]), rho0, b, gamma)
 
 
+def longest_row(n_listed, n):
+    """The most neighbours pass 1 listed in one of the first n rows (water and the rest together). Adding the two
+    columns takes 0.04 ms for 49 000 rows, where a sum along the rows' axis took 1.0 ms."""
+    return int((n_listed[:n, 0] + n_listed[:n, 1]).max(initial=0))
+
+
 class PhaseTimers(defaultdict):
     """Wall seconds per phase of the step, by name (benchmark.py prints them)."""
 
@@ -135,7 +141,7 @@ class ForceEvaluation:
         with phase("strain exchange"):
             domain.finish_halo_update(P, pending)
         with phase("pass 1"):
-            most = int(n_listed[:n_targets].sum(axis=1).max(initial=0))
+            most = longest_row(n_listed, n_targets)
             while most >= self.list_room:
                 # a particle has more neighbours than its row holds less the one slot pass 1 writes every
                 # candidate to: widen the table and list them all again
@@ -143,7 +149,7 @@ class ForceEvaluation:
                 self.scratch.drop("listed")
                 listed = buffer("listed", n_targets, np.int32, shape=(self.list_room,))
                 self.pass_one(P, np.arange(n_targets), listed, n_listed)
-                most = int(n_listed[:n_targets].sum(axis=1).max(initial=0))
+                most = longest_row(n_listed, n_targets)
         with phase("ghosts"):
             mirror_tensor(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
             if self.constants.renormalise:
