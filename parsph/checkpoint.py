@@ -57,7 +57,7 @@ def save(path, sim, mode, plugin_states):
     listed = sim.evaluation.list_state(particles)
     if sim.domain.max(0.0 if listed else 1.0) > 0.0:
         listed = {}  # every rank writes the same datasets
-    listed_time = {"listed_time": listed.pop("listed_time")} if listed else {}
+    listed_time = {"listed_time": sim.evaluation.list_time} if listed else {}
     attrs = hdf5io.file_attributes(sim, **attributes(sim.domain, sim.counters, sim.ledger), cuts=sim.domain.cuts,
                                    must_migrate=sim.redistribution.must_migrate, plugins=json.dumps(plugin_states),
                                    hdf5_mode=mode, **listed_time)

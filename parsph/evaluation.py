@@ -236,16 +236,16 @@ class ForceEvaluation:
         self.list_builds += 1
 
     def list_state(self, P):
-        """What a checkpoint keeps of the neighbour list: the owned rows' places and the wall time it was built
-        at, while it is the list of these rows ({} without a skin or before a build)."""
+        """What a checkpoint keeps of the neighbour list, with its wall time `list_time`: the owned rows' places it
+        was built at, while it is the list of these rows ({} without a skin or before a build)."""
         if self.skin == 0.0 or self.list_layout != P.layout:
             return {}
         x_before, y_before = self.list_positions
-        return {"listed_x": x_before[: P.n_owned], "listed_y": y_before[: P.n_owned], "listed_time": self.list_time}
+        return {"listed_x": x_before[: P.n_owned], "listed_y": y_before[: P.n_owned]}
 
     def restore_list(self, P, domain, listed_x, listed_y, listed_time):
         """Build the list (with the halo, ghost rows and grid) as the run that wrote a checkpoint built it, from
-        the owned rows' places and the wall time of `list_state`, then put the particles and walls back at now
+        the owned rows' places of `list_state` and its wall time, then put the particles and walls back at now
         (collective). The continued run then takes the same pairs in the same order as the run going on: a list
         built afresh at the restart would sum them in another order, and the runs would part in the round-off."""
         x_now, y_now, time_now = P.owned("x").copy(), P.owned("y").copy(), self.walls.time
