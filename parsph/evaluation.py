@@ -155,16 +155,8 @@ class ForceEvaluation:
             if self.constants.renormalise:
                 mirror_tensor(P.correction_xx, P.correction_xy, P.correction_yy, self.ghost_parent,
                               self.ghost_reflection, P.n_owned + P.n_halo, n)
-        reaction = buffer("reaction", n, shape=(len(self.walls.bodies), 3))
-        c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy = (buffer(name, n) for name in
-                                                        ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
         with phase("pass 2"):
-            particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
-                             tau_yy)
-            pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, listed, n_listed,
-                     c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
-                     self.walls.body_centres, P.ax, P.ay, reaction)
-        self.reaction = reaction
+            self.pass_two(P, listed, n_listed)
         return n
 
     def gather_neighbours(self, P, domain, rebuild):
@@ -264,6 +256,21 @@ class ForceEvaluation:
                  g.order, g.ncx, g.ncy, g.span, self.candidates, self.n_candidates, P.drho, P.sxx, P.sxy, P.syy,
                  P.xsph_x, P.xsph_y, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.correction_xx,
                  P.correction_xy, P.correction_yy, P.n_neigh, listed, n_listed, self.rho_diffused)
+
+    def pass_two(self, P, listed, n_listed):
+        """Accelerations of the owned water, and each owned row's share of the reaction on every wall body, over the
+        neighbours pass 1 listed."""
+        n = P.n_total
+        buffer = self.scratch.get
+        reaction = buffer("reaction", n, shape=(len(self.walls.bodies), 3))
+        c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy = (buffer(name, n) for name in
+                                                        ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
+        particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
+                         tau_yy)
+        pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, listed, n_listed,
+                 c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
+                 self.walls.body_centres, P.ax, P.ay, reaction)
+        self.reaction = reaction
 
     def diffused_density(self, P):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or

@@ -34,7 +34,13 @@ PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exch
 def dam_break_case(n_water, h_over_dx, strain_halo="exchange", overrides=()):
     """Water block 2:1 (length:height) of about n_water particles in a tank four times its length, with
     'section.key=value' overrides (e.g. sph.density_diffusion="fourtakas")."""
-    from parsph.config import parse_override, validate
+    from parsph.config import validate
+    return validate(dam_break_raw(n_water, h_over_dx, strain_halo, overrides), "<benchmark>")
+
+
+def dam_break_raw(n_water, h_over_dx, strain_halo="exchange", overrides=()):
+    """dam_break_case's case as the table a case file would hold, before validation."""
+    from parsph.config import parse_override
     height = 0.25
     length = 2 * height
     spacing = math.sqrt(length * height / n_water)
@@ -50,7 +56,7 @@ def dam_break_case(n_water, h_over_dx, strain_halo="exchange", overrides=()):
     for text in overrides:
         section, key, value = parse_override(text)
         raw.setdefault(section, {})[key] = value
-    return validate(raw, "<benchmark>")
+    return raw
 
 
 def rss_bytes():

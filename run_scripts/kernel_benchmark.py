@@ -1,0 +1,117 @@
+"""Paired timing of the force kernels on one state, against another checkout: pass 1, pass 2 and the build of the
+candidates' table, each called alone on 1 rank with 1 Numba thread.
+
+On these shared 2-vCPU machines a kernel's time drifts by half within a minute, so two blocks of calls timed one
+after the other can mislead by 20 % either way. Here each round calls every kernel once in this checkout and once
+in the other (`--against`, a folder holding a `parsph` package), and the median of the rounds' ratios is printed
+beside each side's minimum and median. Each side runs its own copy of the case to the same state. Usage:
+  python run_scripts/kernel_benchmark.py --case run_scripts/girder_condition_I.toml --until 0.003 --against DIR
+  python run_scripts/kernel_benchmark.py --water 20000 --h-over-dx 1.3 --steps 300 --against DIR
+"""
+import argparse
+import importlib
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+from mpi4py import MPI
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchmark import dam_break_raw  # noqa: E402
+
+
+def package_of(folder, name, copy):
+    """The `parsph` package of `folder`, copied into the folder `copy` and imported as `name` (its imports within
+    the package are relative)."""
+    shutil.copytree(Path(folder) / "parsph", Path(copy) / name, ignore=shutil.ignore_patterns("__pycache__"))
+    sys.path.insert(0, str(copy))
+    return importlib.import_module(name)
+
+
+def state_of(package, args):
+    """A simulation of the case (or of benchmark.py's dam break) by `package`, advanced to the state timed, with
+    one force evaluation just done there."""
+    config = importlib.import_module(package.__name__ + ".config")
+    solver = importlib.import_module(package.__name__ + ".solver")
+    if args.case:
+        case = config.load_case(args.case, args.set)
+    else:
+        case = config.validate(dam_break_raw(args.water, args.h_over_dx, overrides=args.set), "<benchmark>")
+    sim = solver.Simulation(case, MPI.COMM_SELF)
+    if args.case:
+        sim.run(until=args.until)
+    else:
+        for _ in range(args.steps):
+            sim.step(sim.next_dt())
+    sim.evaluate()
+    return sim
+
+
+def kernels_of(sim):
+    """The kernels timed, by name, each a call without arguments on the simulation's state."""
+    evaluation, P = sim.evaluation, sim.particles
+    listed, n_listed = evaluation.scratch.arrays["listed"], evaluation.scratch.arrays["n_listed"]
+    rows = np.arange(P.n_owned)
+    kernels = {"pass 1": lambda: evaluation.pass_one(P, rows, listed, n_listed),
+               "candidates' table": lambda: evaluation.build_list(P)}
+    if hasattr(evaluation, "pass_two"):
+        kernels["pass 2"] = lambda: evaluation.pass_two(P, listed, n_listed)
+    return kernels
+
+
+def measure(sides, args):
+    """Each side's state, then the kernels' rounds, printed."""
+    sims = {name: state_of(package, args) for name, package in sides.items()}
+    kernels = {name: kernels_of(sim) for name, sim in sims.items()}
+    for name, sim in sims.items():
+        P = sim.particles
+        listed = int(sim.evaluation.scratch.arrays["n_listed"][: P.n_owned].sum())
+        print(f"{name}: {P.n_owned} particles at t = {sim.time:.6g} s, {listed} neighbours listed")
+    for kernel in kernels["this"]:
+        calls = {name: kernels[name][kernel] for name in sides if kernel in kernels[name]}
+        for call in calls.values():
+            call()
+        seconds = {name: [] for name in calls}
+        for _ in range(args.rounds):
+            for name, call in calls.items():
+                started = time.perf_counter()
+                call()
+                seconds[name].append(time.perf_counter() - started)
+        line = "; ".join(f"{name} {1e3 * min(s):.2f} ms (median {1e3 * statistics.median(s):.2f})"
+                         for name, s in seconds.items())
+        if "against" in seconds:
+            ratio = statistics.median(t / a for t, a in zip(seconds["this"], seconds["against"]))
+            line += f"; this / against, median of {args.rounds} rounds: {ratio:.3f}"
+        print(f"{kernel}: {line}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", help="a case file (default: benchmark.py's dam break)")
+    parser.add_argument("--until", type=float, default=0.003, help="with --case: the time of the state timed")
+    parser.add_argument("--water", type=int, default=20000, help="the dam break's water particles (about)")
+    parser.add_argument("--h-over-dx", type=float, default=1.3)
+    parser.add_argument("--steps", type=int, default=300, help="the dam break's steps before the state timed")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    parser.add_argument("--against", help="a folder whose parsph package is timed beside this one's")
+    parser.add_argument("--rounds", type=int, default=40)
+    args = parser.parse_args()
+    if args.against and not (Path(args.against) / "parsph" / "__init__.py").is_file():
+        parser.error(f"--against {args.against}: no parsph package in that folder")
+    numba.set_num_threads(1)
+
+    import parsph
+    sides = {"this": parsph}
+    with tempfile.TemporaryDirectory(prefix="parsph_against_") as copy:
+        if args.against:
+            sides["against"] = package_of(args.against, "parsph_against", copy)
+        measure(sides, args)
+
+
+if __name__ == "__main__":
+    main()
