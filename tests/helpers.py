@@ -115,11 +115,12 @@ def disordered_block(seed, dx=0.005, h_over_dx=1.0, side=24):
 
 
 def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, renormalise=False, skin=0.0,
-                  listed_at=None, kind=None, room=64):
+                  listed_at=None, kind=None, room=64, shifting=True):
     """Pass 1's outputs (drho, strain rates, XSPH sums, gradient correction) for water particles with no wall
     anywhere near (or of the kinds `kind`), and its neighbour table (`listed`, `n_listed`, `room` slots a row);
     with a skin, over a table of the candidates within 2h + skin of the positions `listed_at` (default: x, y)
-    instead of the cells."""
+    instead of the cells. Without `shifting`, `diffusion` and `renormalise` the kernel compiled for the paper's
+    scheme runs."""
     n = len(x)
     kind = np.full(n, FLUID, np.int8) if kind is None else kind
     candidates, n_candidates = np.zeros((n, 64), np.int32), np.zeros(n if skin > 0.0 else 0, np.int32)
@@ -136,7 +137,7 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, ren
                                     "concentration", "density_along_shift", "correction_xx", "correction_xy",
                                     "correction_yy")}
     listed, n_listed, n_neigh = np.zeros((n, room), np.int32), np.zeros((n, 2), np.int32), np.zeros(n, np.int32)
-    pass_one(kernel_constants(h, diffusion=diffusion, shifting=True, renormalise=renormalise), np.arange(n), x, y,
+    pass_one(kernel_constants(h, diffusion=diffusion, shifting=shifting, renormalise=renormalise), np.arange(n), x, y,
              vx, vy, rho, m, m / rho, kind, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
              candidates, n_candidates, out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"],
              out["grad_c_x"], out["grad_c_y"], out["concentration"], out["density_along_shift"], out["correction_xx"],

@@ -1,0 +1,90 @@
+"""Pass 1 and pass 2 against the paper's sums written out with numpy over every pair of a disordered block: the
+continuity equation (5), the strain rate (7), the XSPH sum (13) and the momentum equation (6) + (11) with the
+artificial viscosity (12), each to round-off, with the cells scanned and over a skin's table."""
+import numpy as np
+import pytest
+from helpers import disordered_block, kernel_constants, pass_one_sums
+
+from parsph.formulas import kernel_dwdr, kernel_norm, kernel_w, tait_pressure
+from parsph.interactions import particle_factors, pass_two
+from parsph.particles import FLUID
+
+
+def pairs_within_support(x, y, h):
+    """Every ordered pair (i, j), j != i, closer than 2h, with x_i - x_j, y_i - y_j and the distance."""
+    dx, dy = x[:, None] - x[None, :], y[:, None] - y[None, :]
+    r = np.hypot(dx, dy)
+    i, j = np.nonzero((r < 2 * h) & ~np.eye(len(x), dtype=bool))
+    return i, j, dx[i, j], dy[i, j], r[i, j]
+
+
+def paper_pass_one(x, y, vx, vy, rho, m, h):
+    """drho, the strain rate S = G + G^T - 2/3 tr G I and the XSPH sum, G^ab = sum_j V_j (v_j - v_i)^b dW/dx_i^a."""
+    n = len(x)
+    i, j, dx, dy, r = pairs_within_support(x, y, h)
+    norm = kernel_norm(h, 2)
+    grad = np.array([kernel_dwdr(q, h, norm) for q in r]) / r * (m[j] / rho[j])
+    wx, wy = grad * dx, grad * dy
+    dvx, dvy = vx[j] - vx[i], vy[j] - vy[i]
+    g = {name: np.bincount(i, weights=w, minlength=n)
+         for name, w in (("xx", dvx * wx), ("xy", dvy * wx), ("yx", dvx * wy), ("yy", dvy * wy))}
+    div = g["xx"] + g["yy"]
+    smoothing = np.array([kernel_w(q, h, norm) for q in r]) * m[j] / (0.5 * (rho[i] + rho[j]))
+    return {"drho": -rho * div, "sxx": 2 * g["xx"] - 2 / 3 * div, "syy": 2 * g["yy"] - 2 / 3 * div,
+            "sxy": g["xy"] + g["yx"], "xsph_x": np.bincount(i, weights=smoothing * dvx, minlength=n),
+            "xsph_y": np.bincount(i, weights=smoothing * dvy, minlength=n)}
+
+
+def paper_pass_two(x, y, vx, vy, rho, m, p, strain, constants):
+    """The acceleration -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) grad_i W_ij + sum_j m_j (tau_i/rho_i^2 +
+    tau_j/rho_j^2) . grad_i W_ij + g, tau = mu S, Pi_ij Monaghan's (12) with the Tait sound speeds."""
+    n, h = len(x), constants.h
+    i, j, dx, dy, r = pairs_within_support(x, y, h)
+    grad = np.array([kernel_dwdr(q, h, kernel_norm(h, 2)) for q in r]) / r
+    wx, wy = grad * dx, grad * dy
+    c = np.sqrt(constants.gamma * (p + constants.b_eos) / rho)
+    approach = np.minimum((vx[i] - vx[j]) * dx + (vy[i] - vy[j]) * dy, 0.0)
+    phi = h * approach / (r * r + 0.01 * h * h)
+    viscosity = (-constants.alpha * 0.5 * (c[i] + c[j]) * phi + constants.beta * phi ** 2) / (0.5 * (rho[i] + rho[j]))
+    push = p[i] / rho[i] ** 2 + p[j] / rho[j] ** 2 + viscosity
+    tau = {name: constants.viscosity * s / rho ** 2 for name, s in strain.items()}
+    txx, txy, tyy = (tau[k][i] + tau[k][j] for k in ("sxx", "sxy", "syy"))
+    ax = np.bincount(i, weights=m[j] * (-push * wx + txx * wx + txy * wy), minlength=n)
+    ay = np.bincount(i, weights=m[j] * (-push * wy + txy * wx + tyy * wy), minlength=n)
+    return ax + constants.gx, ay + constants.gy
+
+
+@pytest.mark.parametrize("skin", [0.0, 0.001])
+@pytest.mark.parametrize("h_over_dx", [1.0, 1.3])
+def test_pass_one_gives_the_papers_continuity_strain_rate_and_xsph_sums(h_over_dx, skin):
+    x, y, vx, vy, rho, m, h = disordered_block(7, h_over_dx=h_over_dx)
+    expected = paper_pass_one(x, y, vx, vy, rho, m, h)
+    out = pass_one_sums(x, y, vx, vy, rho, m, h, skin=skin, shifting=False)
+    for name, value in expected.items():
+        scale = np.abs(value).max()
+        assert scale > 0 and np.allclose(out[name], value, rtol=0.0, atol=1e-12 * scale), name
+
+
+@pytest.mark.parametrize("skin", [0.0, 0.001])
+def test_pass_two_gives_the_papers_momentum_equation_with_its_artificial_viscosity(skin):
+    x, y, vx, vy, rho, m, h = disordered_block(9)
+    # alpha and beta well above the paper's, so that the viscosity's share shows in the sums
+    constants = kernel_constants(h, shifting=False, alpha=0.5, beta=0.3, viscosity=1e-3)
+    p = tait_pressure(rho, constants.rho0, constants.b_eos, constants.gamma)
+    out = pass_one_sums(x, y, vx, vy, rho, m, h, skin=skin, shifting=False)
+    n = len(x)
+    factors = [np.zeros(n) for _ in range(5)]
+    particle_factors(constants, n, p, rho, out["sxx"], out["sxy"], out["syy"], *factors)
+    ax, ay = np.zeros(n), np.zeros(n)
+    pass_two(constants, n, x, y, vx, vy, rho, m, np.full(n, FLUID, np.int8), np.zeros(n, np.int16), out["listed"],
+             out["n_listed"], *factors, out["correction_xx"], out["correction_xy"], out["correction_yy"],
+             np.zeros((1, 2)), ax, ay, np.zeros((n, 1, 3)))
+    strain = {name: out[name] for name in ("sxx", "sxy", "syy")}
+    expected_x, expected_y = paper_pass_two(x, y, vx, vy, rho, m, p, strain, constants)
+    scale = np.abs(np.concatenate([expected_x - constants.gx, expected_y - constants.gy])).max()
+    assert scale > 100 * abs(constants.gy)
+    assert np.allclose(ax, expected_x, rtol=0.0, atol=1e-11 * scale)
+    assert np.allclose(ay, expected_y, rtol=0.0, atol=1e-11 * scale)
+    # the viscosity is in it: without it the sums part by far more than the round-off
+    plain_x, _ = paper_pass_two(x, y, vx, vy, rho, m, p, strain, constants._replace(alpha=0.0, beta=0.0))
+    assert np.abs(plain_x - expected_x).max() > 1e-6 * scale
