@@ -1,12 +1,14 @@
 """Pass 1 and pass 2 against the paper's sums written out with numpy over every pair of a disordered block: the
 continuity equation (5), the strain rate (7), the XSPH sum (13) and the momentum equation (6) + (11) with the
-artificial viscosity (12), each to round-off, with the cells scanned and over a skin's table."""
+artificial viscosity (12), each to round-off, with the cells scanned and over a skin's table; and pass 1's sums of
+the modern scheme (density diffusion, particle concentration, the kernel gradient's moment), whose loop is compiled
+apart."""
 import numpy as np
 import pytest
 from helpers import disordered_block, kernel_constants, pass_one_sums
 
 from parsph.formulas import kernel_dwdr, kernel_norm, kernel_w, tait_pressure
-from parsph.interactions import particle_factors, pass_two
+from parsph.interactions import CORRECTION_FULL, CORRECTION_NONE, particle_factors, pass_two
 from parsph.particles import FLUID
 
 
@@ -88,3 +90,49 @@ def test_pass_two_gives_the_papers_momentum_equation_with_its_artificial_viscosi
     # the viscosity is in it: without it the sums part by far more than the round-off
     plain_x, _ = paper_pass_two(x, y, vx, vy, rho, m, p, strain, constants._replace(alpha=0.0, beta=0.0))
     assert np.abs(plain_x - expected_x).max() > 1e-6 * scale
+
+
+def modern_pass_one(x, y, rho, m, h, diffusion):
+    """Pass 1's further sums: drho's diffusion diffusion * sum_j V_j (rho_i - rho_j) (dW/dr)_ij / r_ij, the
+    concentration C = V_i W(0) + sum_j V_j W_ij, grad C = sum_j V_j grad_i W_ij, -grad C . grad rho with
+    grad rho = sum_j V_j (rho_j - rho_i) grad_i W_ij, and L, the inverse of M = sum_j V_j (x_j - x_i) grad_i W_ij
+    blended to the identity as det M falls from CORRECTION_FULL to CORRECTION_NONE."""
+    n = len(x)
+    i, j, dx, dy, r = pairs_within_support(x, y, h)
+    norm = kernel_norm(h, 2)
+    volume = m / rho
+    f = np.array([kernel_dwdr(q, h, norm) for q in r]) / r * volume[j]
+    wx, wy = f * dx, f * dy
+
+    def summed(weights):
+        return np.bincount(i, weights=weights, minlength=n)
+
+    grad_c_x, grad_c_y = summed(wx), summed(wy)
+    drho_x, drho_y = summed((rho[j] - rho[i]) * wx), summed((rho[j] - rho[i]) * wy)
+    mxx, mxy, myy = summed(-dx * wx), summed(-dx * wy), summed(-dy * wy)
+    det = mxx * myy - mxy * mxy
+    blend = np.clip((det - CORRECTION_NONE) / (CORRECTION_FULL - CORRECTION_NONE), 0.0, 1.0)
+    return {"laplacian_part": diffusion * summed((rho[i] - rho[j]) * f),
+            "concentration": volume * kernel_w(0.0, h, norm) + summed(np.array([kernel_w(q, h, norm) for q in r])
+                                                                      * volume[j]),
+            "grad_c_x": grad_c_x, "grad_c_y": grad_c_y,
+            "density_along_shift": -(grad_c_x * drho_x + grad_c_y * drho_y),
+            "correction_xx": 1 - blend + blend * myy / det, "correction_xy": -blend * mxy / det,
+            "correction_yy": 1 - blend + blend * mxx / det}
+
+
+@pytest.mark.parametrize("skin", [0.0, 0.001])
+def test_pass_one_gives_the_modern_schemes_diffusion_concentration_and_corrected_gradient(skin):
+    x, y, vx, vy, rho, m, h = disordered_block(5)
+    diffusion = 2 * 0.1 * h * 30.0
+    expected = modern_pass_one(x, y, rho, m, h, diffusion)
+    paper = paper_pass_one(x, y, vx, vy, rho, m, h)
+    out = pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=diffusion, renormalise=True, skin=skin)
+    drho = paper["drho"] + expected.pop("laplacian_part")
+    assert np.abs(drho - paper["drho"]).max() > 1e-3 * np.abs(drho).max()  # the diffusion shows in it
+    assert np.allclose(out["drho"], drho, rtol=0.0, atol=1e-12 * np.abs(drho).max())
+    for name, value in expected.items():
+        scale = np.abs(value).max()
+        assert scale > 0 and np.allclose(out[name], value, rtol=0.0, atol=1e-12 * scale), name
+    # the block's inner water has det M near 1 and its rim is cut off: both ends of the blend are in it
+    assert np.any(expected["correction_xy"] != 0.0) and np.any(out["correction_xx"] == 1.0)
