@@ -10,7 +10,7 @@ import numpy as np
 
 from .formulas import SUPPORT, tait_density, tait_pressure
 from .interactions import KernelConstants, particle_factors, pass_one, pass_two
-from .neighbours import CellGrid, largest_displacement, list_candidates
+from .neighbours import ROW_INDEX, CellGrid, largest_displacement, list_candidates
 from .particles import CORRECTION_FIELDS, FLUID, GHOST, STRAIN_FIELDS, WALL
 from .walls import assign_ghosts, copy_from_parents, count_ghosts, mirror_tensor, place_ghosts
 
@@ -106,7 +106,7 @@ class ForceEvaluation:
         # and 28 candidates a particle (rooms 29 and 32), at h = dx 15 and 18 (rooms 18 and 21)
         self.list_room = int(1.25 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 3
         self.candidate_room = int(1.2 * math.pi * (SUPPORT * s.h_over_dx + case.parallel.neighbour_skin) ** 2) + 3
-        self.candidates, self.n_candidates = np.zeros((0, 1), np.int32), np.zeros(0, np.int32)
+        self.candidates, self.n_candidates = np.zeros((0, 1), ROW_INDEX), np.zeros(0, np.int32)
         self.reaction = np.zeros((0, len(walls.bodies), 3))
 
     def evaluate(self, P, domain):
@@ -130,7 +130,7 @@ class ForceEvaluation:
             # computed: a rank then waits only if its neighbour is late by more than the rest of pass 1
             sent_first, rest = domain.split_rows(P.n_owned)
         n_targets = len(sent_first) + len(rest)
-        listed = buffer("listed", n_targets, np.int32, shape=(self.list_room,))
+        listed = buffer("listed", n_targets, ROW_INDEX, shape=(self.list_room,))
         n_listed = buffer("n_listed", n_targets, np.int32, shape=(2,))
         with phase("pass 1"):
             self.pass_one(P, sent_first, listed, n_listed)
@@ -147,7 +147,7 @@ class ForceEvaluation:
                 # candidate to: widen the table and list them all again
                 self.list_room = most + most // 4 + 1
                 self.scratch.drop("listed")
-                listed = buffer("listed", n_targets, np.int32, shape=(self.list_room,))
+                listed = buffer("listed", n_targets, ROW_INDEX, shape=(self.list_room,))
                 self.pass_one(P, np.arange(n_targets), listed, n_listed)
                 most = longest_row(n_listed, n_targets)
         with phase("ghosts"):
@@ -207,7 +207,11 @@ class ForceEvaluation:
         g = self.grid
         n_rows = P.n_owned + (P.n_halo if self.wide_halo else 0)
         while True:
-            table = self.scratch.get("candidates", n_rows, np.int32, shape=(self.candidate_room,))
+            table = self.scratch.get("candidates", n_rows, ROW_INDEX, shape=(self.candidate_room,))
+            if table.size > np.iinfo(ROW_INDEX).max:
+                raise OverflowError(f"a rank's candidates' table of {table.size} entries exceeds the "
+                                    f"{np.iinfo(ROW_INDEX).max} that its {np.dtype(ROW_INDEX).name} positions reach: "
+                                    f"run on more ranks")
             n_table = self.scratch.get("n_candidates", n_rows, np.int32)
             list_candidates(n_rows, P.x, P.y, P.kind, FLUID, WALL, SUPPORT * self.h + self.skin,
                             self.constants.r0 + self.skin, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, g.span,
@@ -305,7 +309,7 @@ class ForceEvaluation:
             np.cumsum(counts[:-1], out=offsets[1:])
             n_ghost = int(counts.sum())
             P.reserve(n_src + n_ghost)
-            self.ghost_parent = self.scratch.get("ghost_parent", n_src + n_ghost, np.int64)
+            self.ghost_parent = self.scratch.get("ghost_parent", n_src + n_ghost, ROW_INDEX)
             self.ghost_lines = (self.scratch.get("ghost_first_line", n_src + n_ghost, np.int64),
                                 self.scratch.get("ghost_second_line", n_src + n_ghost, np.int64))
             self.ghost_reflection = self.scratch.get("ghost_reflection", n_src + n_ghost, shape=(4,))

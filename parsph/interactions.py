@@ -9,7 +9,7 @@ import numpy as np
 
 from .formulas import (DIMENSION, SUPPORT, artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
                        wall_repulsion)
-from .neighbours import row_range, stencil
+from .neighbours import ROW_INDEX, row_range, stencil
 from .particles import FLUID, WALL
 
 if TYPE_CHECKING:
@@ -110,7 +110,8 @@ def list_neighbours(i, candidates, start, end, front, back, xi, yi, x, y, kind, 
     """Row i of pass 1's table with the neighbours among candidates[start:end] added, without a branch: the water
     at `front`, the ghosts and virtual particles at last - 1 - `back`, every other candidate in the last slot.
     Returns the new (front, back)."""
-    for k in range(start, end):
+    # unsigned positions, like the tables' entries: no test for a negative index at each access (see ROW_INDEX)
+    for k in range(ROW_INDEX(start), ROW_INDEX(end)):
         j = candidates[k]
         dx = xi - x[j]
         dy = yi - y[j]
@@ -118,7 +119,7 @@ def list_neighbours(i, candidates, start, end, front, back, xi, yi, x, y, kind, 
         water = kind[j] == FLUID
         near = (r2 < (r0_2 if kind[j] == WALL else reach2)) & (j != i)
         slot = min(front, last) if water else max(last - 1 - back, 0)
-        listed[i, slot if near else last] = j
+        listed[i, ROW_INDEX(slot if near else last)] = j
         front += near & water
         back += near & (not water)
     return front, back

@@ -2,6 +2,11 @@
 import numba
 import numpy as np
 
+# the type of every table of row numbers and positions the kernels read neighbours through (the cells' starts and
+# order, the candidates, pass 1's list, the ghosts' parents): Numba tests each signed index for a negative value,
+# which it wraps, at every array access, and an unsigned one it does not (docs/performance.md, session 20)
+ROW_INDEX = np.uint32
+
 
 class CellGrid:
     """Square cells of side reach / span over the particles' bounding box, clipped to a limiting box.
@@ -21,8 +26,8 @@ class CellGrid:
         self.cell = self.reach / self.span
         self.limits = np.array([x_min, x_max, y_min, y_max], float)
         self.x_min, self.y_min, self.ncx, self.ncy = float(x_min), float(y_min), 1, 1
-        self.cell_start = np.zeros(2, np.int64)
-        self.order = np.zeros(0, np.int64)
+        self.cell_start = np.zeros(2, ROW_INDEX)
+        self.order = np.zeros(0, ROW_INDEX)
         self.cell_of = np.zeros(0, np.int64)
 
     def build(self, x, y, n, kind=None, passive=-1):
@@ -34,7 +39,7 @@ class CellGrid:
         otherwise stretch every rank's grid over the tank, mostly empty cells.
         """
         if len(self.order) < n:
-            self.order = np.zeros(int(1.25 * n) + 16, np.int64)
+            self.order = np.zeros(int(1.25 * n) + 16, ROW_INDEX)
             self.cell_of = np.zeros(len(self.order), np.int64)
         if kind is None:
             kind = np.zeros(n, np.int8)
@@ -43,7 +48,7 @@ class CellGrid:
         self.ncx = int((x_hi - x_lo) / self.cell) + 1
         self.ncy = int((y_hi - y_lo) / self.cell) + 1
         if len(self.cell_start) < self.ncx * self.ncy + 1:
-            self.cell_start = np.zeros(int(1.25 * self.ncx * self.ncy) + 16, np.int64)
+            self.cell_start = np.zeros(int(1.25 * self.ncx * self.ncy) + 16, ROW_INDEX)
         counting_sort(x, y, n, kind, passive, self.x_min, self.y_min, self.cell, self.ncx, self.ncy,
                       self.cell_of, self.cell_start, self.order)
 
@@ -185,7 +190,7 @@ def list_candidates(n_rows, x, y, kind, target_kind, wall_kind, reach, wall_reac
                 dy = y[i] - y[j]
                 near = (dx * dx + dy * dy < (wall_reach2 if kind[j] == wall_kind else reach2)) & (j != i)
                 # every candidate is written at the row's end, which moves on only for a listed one: no branch
-                table[i, min(n, last)] = j
+                table[i, ROW_INDEX(min(n, last))] = j
                 n += near
         n_table[i] = n
 
