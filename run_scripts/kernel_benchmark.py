@@ -4,14 +4,23 @@ candidates' table, each called alone on 1 rank with 1 Numba thread.
 On these shared 2-vCPU machines a kernel's time drifts by half within a minute, so two blocks of calls timed one
 after the other can mislead by 20 % either way. Here each round calls every kernel once in this checkout and once
 in the other (`--against`, a folder holding a `parsph` package), and the median of the rounds' ratios is printed
-beside each side's minimum and median. Each side runs its own copy of the case to the same state. Usage:
+beside each side's minimum and median. Each side runs its own copy of the case to the same state.
+
+Which side is built first matters: kernels compiled later in a process ran 10-25 % slower than the same machine
+code compiled first (session 20: one assembly, one state, each copy's code on the other's data), so two copies of
+one checkout read 0.75-0.88 for the side built first. With `--against`, the rounds therefore run twice, in a
+process that builds this side first and in one that builds the other first, and the geometric mean of the two
+ratios is printed: the bias cancels in it (two copies of one checkout then read 0.96-1.04). Usage:
   python run_scripts/kernel_benchmark.py --case run_scripts/girder_condition_I.toml --until 0.003 --against DIR
   python run_scripts/kernel_benchmark.py --water 20000 --h-over-dx 1.3 --steps 300 --against DIR
 """
 import argparse
 import importlib
+import math
+import re
 import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -65,8 +74,9 @@ def kernels_of(sim):
 
 
 def measure(sides, args):
-    """Each side's state, then the kernels' rounds, printed."""
-    sims = {name: state_of(package, args) for name, package in sides.items()}
+    """Each side's state, built in the order `args.first` names, then the kernels' rounds, printed."""
+    built = {name: state_of(sides[name], args) for name in sorted(sides, key=lambda name: name != args.first)}
+    sims = {name: built[name] for name in sides}
     kernels = {name: kernels_of(sim) for name, sim in sims.items()}
     for name, sim in sims.items():
         P = sim.particles
@@ -90,6 +100,25 @@ def measure(sides, args):
         print(f"{kernel}: {line}")
 
 
+RATIO = re.compile(r"^(.+): this .* this / against, median of \d+ rounds: ([\d.]+)$", re.M)
+
+
+def both_orders(arguments):
+    """The rounds in a process that builds this side first and in one that builds the other first, each printed,
+    then each kernel's two ratios and their geometric mean."""
+    ratios = {}
+    for first in ("this", "against"):
+        run = subprocess.run([sys.executable, __file__, *arguments, "--first", first], capture_output=True, text=True)
+        if run.returncode != 0:
+            sys.exit(f"the process building {first} first failed:\n{run.stderr[-3000:]}")
+        print(f"[{first} built first]\n{run.stdout.rstrip()}")
+        for kernel, ratio in RATIO.findall(run.stdout):
+            ratios.setdefault(kernel, []).append(float(ratio))
+    for kernel, (this_first, against_first) in ratios.items():
+        print(f"{kernel}: this / against {this_first:.3f} with this built first, {against_first:.3f} with the other "
+              f"built first; geometric mean {math.sqrt(this_first * against_first):.3f}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--case", help="a case file (default: benchmark.py's dam break)")
@@ -100,14 +129,19 @@ def main():
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     parser.add_argument("--against", help="a folder whose parsph package is timed beside this one's")
     parser.add_argument("--rounds", type=int, default=40)
+    parser.add_argument("--first", choices=("this", "against"),
+                        help="build only this order's process (default: both, each in a process of its own)")
     args = parser.parse_args()
     if args.against and not (Path(args.against) / "parsph" / "__init__.py").is_file():
         parser.error(f"--against {args.against}: no parsph package in that folder")
+    if args.against and args.first is None:
+        both_orders(sys.argv[1:])
+        return
     numba.set_num_threads(1)
 
-    import parsph
-    sides = {"this": parsph}
     with tempfile.TemporaryDirectory(prefix="parsph_against_") as copy:
+        # both sides copied and compiled afresh, so that neither is loaded from a cache the other lacks
+        sides = {"this": package_of(Path(__file__).resolve().parents[1], "parsph_this", copy)}
         if args.against:
             sides["against"] = package_of(args.against, "parsph_against", copy)
         measure(sides, args)

@@ -68,22 +68,33 @@ def test_the_case_mode_times_a_case_files_whole_loop_on_two_ranks_and_extrapolat
     assert set(Path(tempfile.gettempdir()).glob("parsph_case_*")) == before, "the temporary outputs were left behind"
 
 
-def test_the_kernel_benchmark_times_each_kernel_against_another_checkout_on_the_same_state():
+def test_the_kernel_benchmark_times_each_kernel_against_another_checkout_on_the_same_state_in_both_build_orders():
     root = Path(__file__).resolve().parents[1]
     script = root / "run_scripts" / "kernel_benchmark.py"
     run = subprocess.run([sys.executable, str(script), "--water", "2000", "--steps", "20", "--rounds", "3",
                           "--against", str(root)], capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stderr[-2000:]
     out = run.stdout
-    states = re.findall(r"^(this|against): (\d+) particles at t = ([\d.e-]+) s, (\d+) neighbours listed$", out, re.M)
-    # each side ran its own copy of the dam break to the same state
-    assert [s[0] for s in states] == ["this", "against"] and states[0][1:] == states[1][1:], out
-    assert int(states[0][3]) > 10 * int(states[0][1])
+    orders = re.split(r"^\[(this|against) built first\]$", out, flags=re.M)
+    assert orders[1::2] == ["this", "against"], out
+    for first, section in zip(orders[1::2], orders[2::2]):
+        states = re.findall(r"^(this|against): (\d+) particles at t = ([\d.e-]+) s, (\d+) neighbours listed$", section,
+                            re.M)
+        # each side ran its own copy of the dam break to the same state, in the order the process names
+        assert [s[0] for s in states] == ["this", "against"] and states[0][1:] == states[1][1:], section
+        assert int(states[0][3]) > 10 * int(states[0][1])
+        for kernel in ("pass 1", "candidates' table", "pass 2"):
+            line = re.search(rf"^{kernel}: this ([\d.]+) ms \(median ([\d.]+)\); against ([\d.]+) ms \(median "
+                             rf"([\d.]+)\); this / against, median of 3 rounds: ([\d.]+)$", section, re.M)
+            assert line, (first, kernel, section)
+            assert all(float(value) > 0 for value in line.groups())
     for kernel in ("pass 1", "candidates' table", "pass 2"):
-        line = re.search(rf"^{kernel}: this ([\d.]+) ms \(median ([\d.]+)\); against ([\d.]+) ms \(median ([\d.]+)\); "
-                         rf"this / against, median of 3 rounds: ([\d.]+)$", out, re.M)
-        assert line, (kernel, out)
-        assert all(float(value) > 0 for value in line.groups())
+        ratios = [float(re.search(rf"^{kernel}: this .* this / against, median of 3 rounds: ([\d.]+)$", section,
+                                  re.M)[1]) for section in orders[2::2]]
+        both = re.search(rf"^{kernel}: this / against ([\d.]+) with this built first, ([\d.]+) with the other built "
+                         rf"first; geometric mean ([\d.]+)$", out, re.M)
+        assert both and [float(both[1]), float(both[2])] == ratios, (kernel, out)
+        assert float(both[3]) == pytest.approx((ratios[0] * ratios[1]) ** 0.5, abs=1.5e-3)
     missing = subprocess.run([sys.executable, str(script), "--against", str(root / "docs")], capture_output=True,
                              text=True, timeout=60)
     assert missing.returncode == 2 and "no parsph package in that folder" in missing.stderr
