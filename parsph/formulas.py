@@ -67,11 +67,26 @@ def sound_speed(p, rho, b, gamma):
 
 
 @inline
-def artificial_viscosity(vdotx, r2, h, c_mean, rho_mean, alpha, beta):
-    """Monaghan's Pi_ij, eq. (12): positive for approaching pairs (vdotx < 0), so it repels them; else 0."""
+def reciprocals(a, b, c):
+    """1/a, 1/b and 1/c from one division. The pair loops are bound by the divider, which also takes the square
+    roots: a division costs them as much as ten multiplications (docs/performance.md, session 20)."""
+    inverse = 1.0 / (a * b * c)
+    return inverse * b * c, inverse * a * c, inverse * a * b
+
+
+@inline
+def viscosity_distance2(r2, h):
+    """The softened squared distance r^2 + eta^2 of eq. (12), eta^2 = 0.01 h^2."""
+    return r2 + 0.01 * h * h
+
+
+@inline
+def artificial_viscosity(vdotx, inverse_distance2, h, c_mean, inverse_rho_mean, alpha, beta):
+    """Monaghan's Pi_ij, eq. (12), from 1 / viscosity_distance2 and 1 / rho_ij: positive for approaching pairs
+    (vdotx < 0), so it repels them; else 0."""
     # min() rather than a branch: whether a pair approaches is a coin toss the processor mispredicts
-    phi = h * min(vdotx, 0.0) / (r2 + 0.01 * h * h)
-    return (-alpha * c_mean * phi + beta * phi * phi) / rho_mean
+    phi = h * min(vdotx, 0.0) * inverse_distance2
+    return (-alpha * c_mean * phi + beta * phi * phi) * inverse_rho_mean
 
 
 @inline

@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING, NamedTuple
 import numba
 import numpy as np
 
-from .formulas import (DIMENSION, SUPPORT, artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
-                       wall_repulsion)
+from .formulas import (DIMENSION, SUPPORT, artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, reciprocals,
+                       sound_speed, viscosity_distance2, wall_repulsion)
 from .neighbours import ROW_INDEX, row_range, stencil
 from .particles import FLUID, WALL
 
@@ -84,7 +84,9 @@ def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
     r = max(math.sqrt(dx * dx + dy * dy), r_tiny)
     dvx = vx[j] - vxi
     dvy = vy[j] - vyi
-    f = kernel_dwdr(r, h, norm) / r * volume[j]
+    rho_sum = rhoi + rho[j]
+    inverse_r, inverse_rho_sum, _ = reciprocals(r, rho_sum, 1.0)
+    f = kernel_dwdr(r, h, norm) * inverse_r * volume[j]
     if diffusing:
         laplacian += (fi - rho_diffused[j]) * f
     wx = f * dx
@@ -100,7 +102,7 @@ def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
         mxx -= dx * wx
         mxy -= dx * wy
         myy -= dy * wy
-    w = wk * m[j] / (0.5 * (rhoi + rho[j]))
+    w = 2.0 * wk * m[j] * inverse_rho_sum
     return (laplacian, gxx + dvx * wx, gxy + dvy * wx, gyx + dvx * wy, gyy + dvy * wy, sx + w * dvx, sy + w * dvy,
             cx, cy, rx, ry, mxx, mxy, myy, filled)
 
@@ -281,11 +283,14 @@ def pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau
     artificial viscosity and viscous stress, with the gradient correction L_i = (lxx, lxy, lyy) when renormalising
     (see pass_two). A neighbour at i's very place (a ghost of a particle on its wall line) adds nothing."""
     r = max(math.sqrt(r2), r_tiny)
-    f = kernel_dwdr(r, h, norm) / r
+    distance2 = viscosity_distance2(r2, h)
+    rho_mean = 0.5 * (rho[i] + rho[j])
+    inverse_r, inverse_distance2, inverse_rho_mean = reciprocals(r, distance2, rho_mean)
+    f = kernel_dwdr(r, h, norm) * inverse_r
     dvx = vx[i] - vx[j]
     dvy = vy[i] - vy[j]
-    visc = artificial_viscosity(dvx * dx + dvy * dy, r2, h, 0.5 * (c_sound[i] + c_sound[j]), 0.5 * (rho[i] + rho[j]),
-                                alpha, beta)
+    visc = artificial_viscosity(dvx * dx + dvy * dy, inverse_distance2, h, 0.5 * (c_sound[i] + c_sound[j]),
+                                inverse_rho_mean, alpha, beta)
     if renormalise:
         # the gradient corrected at either end; each end's pressure takes the other end's
         ix = f * (lxx * dx + lxy * dy)

@@ -5,8 +5,8 @@ import numba
 import numpy as np
 import pytest
 
-from parsph.formulas import (artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, sound_speed,
-                             tait_coefficient, tait_density, tait_pressure, wall_repulsion)
+from parsph.formulas import (artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, reciprocals, sound_speed,
+                             tait_coefficient, tait_density, tait_pressure, viscosity_distance2, wall_repulsion)
 
 
 @numba.njit
@@ -82,13 +82,21 @@ def test_tait_eos_zero_at_rho0_and_sound_speed_is_ten_times_sqrt_2gh():
 def test_artificial_viscosity_repels_approaching_pairs_only():
     h, c, rho = 0.0025, 24.0, 1000.0
     r2 = (0.8 * h) ** 2
-    approaching = artificial_viscosity(-0.5 * 0.8 * h, r2, h, c, rho, 0.01, 0.0)
-    receding = artificial_viscosity(+0.5 * 0.8 * h, r2, h, c, rho, 0.01, 0.0)
+    inverse_distance2 = 1.0 / viscosity_distance2(r2, h)
+    assert inverse_distance2 == pytest.approx(1.0 / (r2 + 0.01 * h * h), rel=1e-15)
+    approaching = artificial_viscosity(-0.5 * 0.8 * h, inverse_distance2, h, c, 1.0 / rho, 0.01, 0.0)
+    receding = artificial_viscosity(+0.5 * 0.8 * h, inverse_distance2, h, c, 1.0 / rho, 0.01, 0.0)
     assert approaching > 0.0 and receding == 0.0
     phi = h * (-0.5 * 0.8 * h) / (r2 + 0.01 * h * h)
     assert approaching == pytest.approx(-0.01 * c * phi / rho)
-    assert artificial_viscosity(-0.4 * h, r2, h, c, rho, 0.0, 1.0) == pytest.approx(
+    assert artificial_viscosity(-0.4 * h, inverse_distance2, h, c, 1.0 / rho, 0.0, 1.0) == pytest.approx(
         (h * -0.4 * h / (r2 + 0.01 * h * h)) ** 2 / rho)
+
+
+@pytest.mark.parametrize("a, b, c", [(2.5e-3, 6.3e-6, 1000.0), (2.5e-12, 6.25e-8, 2050.0), (1.0, 3.0, 1.0)])
+def test_three_reciprocals_from_one_division_match_three_divisions(a, b, c):
+    # the extremes of pass 2's pair: a separation of TINY_SEPARATION h beside a typical one at h = 2.5 mm
+    assert reciprocals(a, b, c) == pytest.approx((1.0 / a, 1.0 / b, 1.0 / c), rel=1e-15)
 
 
 def test_wall_repulsion_acts_only_inside_r0_and_pushes_away():
