@@ -68,8 +68,9 @@ def sound_speed(p, rho, b, gamma):
 
 @inline
 def reciprocals(a, b, c):
-    """1/a, 1/b and 1/c from one division. The pair loops are bound by the divider, which also takes the square
-    roots: a division costs them as much as ten multiplications (docs/performance.md, session 20)."""
+    """1/a, 1/b and 1/c from one division. A division costs a pair loop more than the multiplications that replace
+    it: pass 1 took 0.83-0.88 of its time with one division a pair instead of two, pass 2 0.95 with one instead of
+    three (docs/performance.md, session 20)."""
     inverse = 1.0 / (a * b * c)
     return inverse * b * c, inverse * a * c, inverse * a * b
 

@@ -6,11 +6,11 @@ after the other can mislead by 20 % either way. Here each round calls every kern
 in the other (`--against`, a folder holding a `parsph` package), and the median of the rounds' ratios is printed
 beside each side's minimum and median. Each side runs its own copy of the case to the same state.
 
-Which side is built first matters: kernels compiled later in a process ran 10-25 % slower than the same machine
+Which side is built first matters: kernels compiled later in a process ran 10-40 % slower than the same machine
 code compiled first (session 20: one assembly, one state, each copy's code on the other's data), so two copies of
-one checkout read 0.75-0.88 for the side built first. With `--against`, the rounds therefore run twice, in a
+one checkout read 0.72-0.90 for the side built first. With `--against`, the rounds therefore run twice, in a
 process that builds this side first and in one that builds the other first, and the geometric mean of the two
-ratios is printed: the bias cancels in it (two copies of one checkout then read 0.96-1.04). Usage:
+ratios is printed: the bias cancels in it (two copies of one checkout then read 0.975-1.016). Usage:
   python run_scripts/kernel_benchmark.py --case run_scripts/girder_condition_I.toml --until 0.003 --against DIR
   python run_scripts/kernel_benchmark.py --water 20000 --h-over-dx 1.3 --steps 300 --against DIR
 """
