@@ -10,7 +10,7 @@ import numpy as np
 from parsph.config import validate
 from parsph.formulas import tait_coefficient
 from parsph.interactions import KernelConstants, pass_one
-from parsph.neighbours import CellGrid, list_candidates
+from parsph.neighbours import ROW_INDEX, CellGrid, list_candidates
 from parsph.particles import FLUID, WALL
 from parsph.solver import Simulation
 
@@ -123,7 +123,7 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, ren
     scheme runs."""
     n = len(x)
     kind = np.full(n, FLUID, np.int8) if kind is None else kind
-    candidates, n_candidates = np.zeros((n, 64), np.int32), np.zeros(n if skin > 0.0 else 0, np.int32)
+    candidates, n_candidates = np.zeros((n, 64), ROW_INDEX), np.zeros(n if skin > 0.0 else 0, np.int32)
     if skin > 0.0:
         x_listed, y_listed = (x, y) if listed_at is None else listed_at
         grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h + skin)
@@ -136,7 +136,7 @@ def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, ren
     out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
                                     "concentration", "density_along_shift", "correction_xx", "correction_xy",
                                     "correction_yy")}
-    listed, n_listed, n_neigh = np.zeros((n, room), np.int32), np.zeros((n, 2), np.int32), np.zeros(n, np.int32)
+    listed, n_listed, n_neigh = np.zeros((n, room), ROW_INDEX), np.zeros((n, 2), np.int32), np.zeros(n, np.int32)
     pass_one(kernel_constants(h, diffusion=diffusion, shifting=shifting, renormalise=renormalise), np.arange(n), x, y,
              vx, vy, rho, m, m / rho, kind, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
              candidates, n_candidates, out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"],

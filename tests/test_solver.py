@@ -9,7 +9,7 @@ from helpers import kernel_constants, tank_case
 from parsph.geometries import GEOMETRIES
 from parsph.geometries.tank import TANK
 from parsph.interactions import particle_factors, pass_one, pass_two
-from parsph.neighbours import CellGrid
+from parsph.neighbours import ROW_INDEX, CellGrid
 from parsph.outputs import DiagnosticsCSV, RunRecord
 from parsph.particles import FLUID, WALL
 from parsph.solver import BlowUp, Simulation
@@ -32,9 +32,9 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
     grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
     grid.build(x, y, 2)
     # the cells scanned, no table of candidates
-    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span, np.zeros((2, 1), np.int32),
+    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span, np.zeros((2, 1), ROW_INDEX),
             np.zeros(0, np.int32))
-    listed, n_listed = np.zeros((2, 8), np.int32), np.zeros((2, 2), np.int32)
+    listed, n_listed = np.zeros((2, 8), ROW_INDEX), np.zeros((2, 2), np.int32)
     # no viscous stress: a receding pair then feels nothing at p = 0
     constants = kernel_constants(h, strength=10.0, viscosity=0.0)
     pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, m / rho, kind, *args, out["drho"], out["sxx"], out["sxy"],
