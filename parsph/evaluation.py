@@ -1,5 +1,5 @@
-"""One force evaluation: equation of state, halo, ghosts, the neighbour grid (or the list kept within a skin) and
-both passes over the pairs."""
+"""One force evaluation: equation of state, halo, ghosts, the neighbour grid and the candidates' table (kept within a
+skin), and both passes over the pairs."""
 import math
 import time as wallclock
 from collections import defaultdict
@@ -33,10 +33,10 @@ def dynamic_density(n, kind, y, rho, rho0, b, gamma, gravity, surface, out):
             out[i] = rho[i] - tait_density(rho0 * gravity * (surface - y[i]), rho0, b, gamma)
 
 
-def longest_row(n_listed, n):
-    """The most neighbours pass 1 listed in one of the first n rows (water and the rest together). Adding the two
-    columns takes 0.04 ms for 49 000 rows, where a sum along the rows' axis took 1.0 ms."""
-    return int((n_listed[:n, 0] + n_listed[:n, 1]).max(initial=0))
+def longest_row(n_table, n):
+    """The most candidates listed in one of the first n rows (water and the rest together). Adding the two columns
+    takes 0.04 ms for 49 000 rows, where a sum along the rows' axis took 1.0 ms."""
+    return int((n_table[:n, 0] + n_table[:n, 1]).max(initial=0))
 
 
 class PhaseTimers(defaultdict):
@@ -89,7 +89,8 @@ class ForceEvaluation:
                                     if self.constants.renormalise or name not in CORRECTION_FIELDS)
         self.ghost_gravity_head = case.fluid.gravity if s.ghost_pressure == "hydrostatic" else 0.0
         self.ghost_reach = s.ghost_kappa * self.h
-        # the neighbour list kept within a skin (0: the cells scanned every evaluation), and what it was built from
+        # the candidates' table kept within a skin (0: the neighbours listed every evaluation), and what it was built
+        # from
         self.skin = case.parallel.neighbour_skin * s.spacing
         self.list_layout = None
         self.list_positions = (np.zeros(0), np.zeros(0))
@@ -100,13 +101,11 @@ class ForceEvaluation:
         self.wall_speed = float(np.max(np.hypot(speeds[:, 0], speeds[:, 1]), initial=0.0))
         self.wall_normal_speed = float(np.max(np.abs(np.sum(speeds * walls.normal, axis=1)), initial=0.0))
         self.grid = CellGrid(*box, SUPPORT * self.h + self.skin)
-        # room per particle in pass 1's neighbour table: a quarter more than a lattice's neighbours in the support,
-        # plus three virtual particles, and the candidates' table a fifth more than a lattice's candidates; each is
-        # widened whenever a particle has more. The benchmark's dam break at h = 1.3 dx listed at most 25 neighbours
-        # and 28 candidates a particle (rooms 29 and 32), at h = dx 15 and 18 (rooms 18 and 21)
-        self.list_room = int(1.25 * math.pi * (SUPPORT * s.h_over_dx) ** 2) + 3
+        # room per particle in the candidates' table: a fifth more than a lattice's candidates, plus three virtual
+        # particles, widened whenever a particle has more. The benchmark's dam break at h = 1.3 dx listed at most 28
+        # candidates a particle (room 32), at h = dx 18 (room 21)
         self.candidate_room = int(1.2 * math.pi * (SUPPORT * s.h_over_dx + case.parallel.neighbour_skin) ** 2) + 3
-        self.candidates, self.n_candidates = np.zeros((0, 1), ROW_INDEX), np.zeros(0, np.int32)
+        self.candidates, self.n_candidates = np.zeros((0, 1), ROW_INDEX), np.zeros((0, 2), np.int32)
         self.reaction = np.zeros((0, len(walls.bodies), 3))
 
     def evaluate(self, P, domain):
@@ -129,34 +128,21 @@ class ForceEvaluation:
             # the rows other ranks hold as halo go first, so that their strain rates travel while the rest is
             # computed: a rank then waits only if its neighbour is late by more than the rest of pass 1
             sent_first, rest = domain.split_rows(P.n_owned)
-        n_targets = len(sent_first) + len(rest)
-        listed = buffer("listed", n_targets, ROW_INDEX, shape=(self.list_room,))
-        n_listed = buffer("n_listed", n_targets, np.int32, shape=(2,))
         with phase("pass 1"):
-            self.pass_one(P, sent_first, listed, n_listed)
+            self.pass_one(P, sent_first)
         with phase("strain exchange"):
             pending = None if self.wide_halo else domain.start_halo_update(P, self.after_pass_one)
         with phase("pass 1"):
-            self.pass_one(P, rest, listed, n_listed)
+            self.pass_one(P, rest)
         with phase("strain exchange"):
             domain.finish_halo_update(P, pending)
-        with phase("pass 1"):
-            most = longest_row(n_listed, n_targets)
-            while most >= self.list_room:
-                # a particle has more neighbours than its row holds less the one slot pass 1 writes every
-                # candidate to: widen the table and list them all again
-                self.list_room = most + most // 4 + 1
-                self.scratch.drop("listed")
-                listed = buffer("listed", n_targets, ROW_INDEX, shape=(self.list_room,))
-                self.pass_one(P, np.arange(n_targets), listed, n_listed)
-                most = longest_row(n_listed, n_targets)
         with phase("ghosts"):
             mirror_tensor(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
             if self.constants.renormalise:
                 mirror_tensor(P.correction_xx, P.correction_xy, P.correction_yy, self.ghost_parent,
                               self.ghost_reflection, P.n_owned + P.n_halo, n)
         with phase("pass 2"):
-            self.pass_two(P, listed, n_listed)
+            self.pass_two(P)
         return n
 
     def gather_neighbours(self, P, domain, rebuild):
@@ -173,8 +159,7 @@ class ForceEvaluation:
         if rebuild:
             with phase("neighbour search"):
                 self.grid.build(P.x, P.y, P.n_total, P.kind, WALL)
-                if self.skin > 0.0:
-                    self.build_list(P)
+                self.build_list(P)
             if self.skin > 0.0:
                 with phase("ghosts"):
                     self.place_ghosts(P, park=True)
@@ -202,8 +187,8 @@ class ForceEvaluation:
         return domain.max(moved) > 0.5 * self.skin
 
     def build_list(self, P):
-        """Each target's candidate neighbours within the reach plus the skin, from the grid just built, and the
-        positions and wall time they were listed at."""
+        """Each target's candidate neighbours within the reach plus the skin (the neighbours themselves without a
+        skin), from the grid just built, and the positions and wall time they were listed at."""
         g = self.grid
         n_rows = P.n_owned + (P.n_halo if self.wide_halo else 0)
         while True:
@@ -212,11 +197,11 @@ class ForceEvaluation:
                 raise OverflowError(f"a rank's candidates' table of {table.size} entries exceeds the "
                                     f"{np.iinfo(ROW_INDEX).max} that its {np.dtype(ROW_INDEX).name} positions reach: "
                                     f"run on more ranks")
-            n_table = self.scratch.get("n_candidates", n_rows, np.int32)
+            n_table = self.scratch.get("n_candidates", n_rows, np.int32, shape=(2,))
             list_candidates(n_rows, P.x, P.y, P.kind, FLUID, WALL, SUPPORT * self.h + self.skin,
                             self.constants.r0 + self.skin, g.cell_of, g.cell_start, g.order, g.ncx, g.ncy, g.span,
                             table, n_table)
-            most = int(n_table[:n_rows].max(initial=0))
+            most = longest_row(n_table, n_rows)
             if most < self.candidate_room:
                 break
             self.candidate_room = most + most // 4 + 1
@@ -253,17 +238,16 @@ class ForceEvaluation:
         P.owned("y")[:] = y_now
         self.walls.move_to(time_now)
 
-    def pass_one(self, P, rows, listed, n_listed):
-        """Continuity, strain rate and XSPH sums, and the neighbour table, for the water among `rows`."""
-        g = self.grid
-        pass_one(self.constants, rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, self.volume, P.kind, g.cell_of, g.cell_start,
-                 g.order, g.ncx, g.ncy, g.span, self.candidates, self.n_candidates, P.drho, P.sxx, P.sxy, P.syy,
-                 P.xsph_x, P.xsph_y, P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.correction_xx,
-                 P.correction_xy, P.correction_yy, P.n_neigh, listed, n_listed, self.rho_diffused)
+    def pass_one(self, P, rows):
+        """Continuity, strain rate and XSPH sums for the water among `rows`."""
+        pass_one(self.constants, rows, P.x, P.y, P.vx, P.vy, P.rho, P.m, self.volume, P.kind, self.candidates,
+                 self.n_candidates, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y, P.grad_c_x, P.grad_c_y,
+                 P.concentration, P.density_along_shift, P.correction_xx, P.correction_xy, P.correction_yy, P.n_neigh,
+                 self.rho_diffused)
 
-    def pass_two(self, P, listed, n_listed):
-        """Accelerations of the owned water, and each owned row's share of the reaction on every wall body, over the
-        neighbours pass 1 listed."""
+    def pass_two(self, P):
+        """Accelerations of the owned water, and each owned row's share of the reaction on every wall body, over their
+        candidates."""
         n = P.n_total
         buffer = self.scratch.get
         reaction = buffer("reaction", n, shape=(len(self.walls.bodies), 3))
@@ -271,8 +255,8 @@ class ForceEvaluation:
                                                         ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
         particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
                          tau_yy)
-        pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, listed, n_listed,
-                 c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
+        pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, self.candidates,
+                 self.n_candidates, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
                  self.walls.body_centres, P.ax, P.ay, reaction)
         self.reaction = reaction
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from .formulas import (DIMENSION, SUPPORT, artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, reciprocals,
                        sound_speed, viscosity_distance2, wall_repulsion)
-from .neighbours import ROW_INDEX, row_range, stencil
+from .neighbours import row_range, stencil
 from .particles import FLUID, WALL
 
 if TYPE_CHECKING:
@@ -74,14 +74,13 @@ def gradient_correction(mxx, mxy, myy):
 
 
 @numba.njit(inline="always", fastmath=True, cache=True)
-def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume, rho_diffused, h, norm, r_tiny,
+def pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, rho_diffused, h, norm, r_tiny,
               diffusing, shifting, renormalise):
-    """Pass 1's sums with the water or ghost neighbour j added: (laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx,
-    ry, mxx, mxy, myy, filled), in pass_one's notation."""
+    """Pass 1's sums with the water or ghost candidate j at offset (dx, dy) = x_i - x_j added: (laplacian, gxx, gxy,
+    gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled), in pass_one's notation. Beyond the kernel's reach
+    every term is an exact zero (the kernel and its derivative are)."""
     laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled = sums
-    dx = xi - x[j]
-    dy = yi - y[j]
-    r = max(math.sqrt(dx * dx + dy * dy), r_tiny)
+    r = max(math.sqrt(r2), r_tiny)
     dvx = vx[j] - vxi
     dvy = vy[j] - vyi
     rho_sum = rhoi + rho[j]
@@ -108,43 +107,35 @@ def pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
 
 
 @numba.njit(inline="always", fastmath=True, cache=True)
-def list_neighbours(i, candidates, start, end, front, back, xi, yi, x, y, kind, reach2, r0_2, listed, last):
-    """Row i of pass 1's table with the neighbours among candidates[start:end] added, without a branch: the water
-    at `front`, the ghosts and virtual particles at last - 1 - `back`, every other candidate in the last slot.
-    Returns the new (front, back)."""
-    # unsigned positions, like the tables' entries: no test for a negative index at each access (see ROW_INDEX)
-    for k in range(ROW_INDEX(start), ROW_INDEX(end)):
-        j = candidates[k]
+def water_sums(sums, i, candidates, n_water, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume, rho_diffused,
+               h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, renormalise):
+    """pair_sums over the n_water water candidates of row i, with how many of them lie within the kernel's reach
+    written to n_neigh[i] (returned beside the sums, Numba 0.68's parfor analysis rejects the nested tuple). Those
+    beyond it add exact zeros: summing them costs less than listing the neighbours apart (pass 1 and pass 2
+    together took 0.71-0.83 of their time with a list: docs/performance.md, session 21)."""
+    count = 0
+    for k in range(n_water):
+        j = candidates[i, k]
         dx = xi - x[j]
         dy = yi - y[j]
         r2 = dx * dx + dy * dy
-        water = kind[j] == FLUID
-        near = (r2 < (r0_2 if kind[j] == WALL else reach2)) & (j != i)
-        slot = min(front, last) if water else max(last - 1 - back, 0)
-        listed[i, ROW_INDEX(slot if near else last)] = j
-        front += near & water
-        back += near & (not water)
-    return front, back
-
-
-@numba.njit(inline="always", fastmath=True, cache=True)
-def sums_over(sums, i, listed, first, end, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume, rho_diffused, h,
-              norm, r_tiny, diffusing, shifting, renormalise):
-    """pair_sums over the water neighbours listed[i, first:end]."""
-    for k in range(first, end):
-        sums = pair_sums(sums, listed[i, k], xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume, rho_diffused,
-                         h, norm, r_tiny, diffusing, shifting, renormalise)
+        count += r2 < reach2
+        sums = pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, rho_diffused, h, norm,
+                         r_tiny, diffusing, shifting, renormalise)
+    n_neigh[i] = count
     return sums
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_one(constants, targets, x, y, vx, vy, rho, m, volume, kind, cell_of, cell_start, order, ncx, ncy, span,
-             candidates, n_candidates, drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y, concentration,
-             density_along_shift, correction_xx, correction_xy, correction_yy, n_neigh, listed, n_listed,
-             rho_diffused):
+def pass_one(constants, targets, x, y, vx, vy, rho, m, volume, kind, candidates, n_candidates, drho, sxx, sxy, syy,
+             xsph_x, xsph_y, grad_c_x, grad_c_y, concentration, density_along_shift, correction_xx, correction_xy,
+             correction_yy, n_neigh, rho_diffused):
     """Velocity gradient sums over water and ghost neighbours, for the water particles among the rows
-    `targets`, found by scanning the cells around each, or, with a table of candidates (n_candidates not empty),
-    among the n_candidates[i] rows that row i of `candidates` lists.
+    `targets`, over their candidates (neighbours.list_candidates: row i of `candidates` holds n_candidates[i, 0]
+    water candidates from its front and n_candidates[i, 1] ghosts and virtual particles from its back, before the
+    last slot). The water is summed without asking who lies within the kernel's reach (the rest add exact
+    zeros); the ghosts within it are summed, the virtual particles are not (they act only in pass 2).
+    n_neigh[i] counts the water and ghost neighbours within 2h.
 
     G^ab = sum_j (m_j/rho_j) (v_j - v_i)^b dW_ij/dx_i^a gives the continuity equation (5),
     drho_i = -rho_i tr(G), and the strain rate (7), S = G + G^T - (2/3) tr(G) I. The XSPH sum (13)
@@ -169,75 +160,48 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, volume, kind, cell_of, ce
     moved it towards a hexagonal order. Where the kernel is cut off (a free surface: det M about 1/2) M^-1 would
     amplify a one-sided sum, so L is blended to the identity as det M falls from CORRECTION_FULL to
     CORRECTION_NONE. Without: L = I.
-
-    The candidates are first listed, for these sums and pass 2, as the neighbours each particle interacts with:
-    water and ghosts within 2h, virtual (WALL) particles within r0. Row i of `listed` holds its n_listed[i, 0]
-    water neighbours from the front and its n_listed[i, 1] ghosts and virtual particles from the back, before the
-    row's last slot, which takes every candidate that is not a neighbour: the listing has no branch, and the sums
-    then walk the water without asking each neighbour's kind or storing anything (on condition I's tank, with the
-    volumes read from an array, pass 1 took 13.6-14.8 ms against 16.3-19.2 ms and pass 2 about 12 ms against
-    17.2-18.7 ms: docs/performance.md, session 18). A row whose neighbours do not fit leaves its sums
-    undone: when n_listed[i, 0] + n_listed[i, 1] reaches the row's length the caller widens the table and repeats
-    the pass.
     """
     h = constants.h
-    r0 = constants.r0
     diffusion = constants.diffusion
     diffusing = diffusion > 0.0
     shifting = constants.shifting
     renormalise = constants.renormalise
     norm = kernel_norm(h, DIMENSION)
     reach2 = (SUPPORT * h) ** 2
-    r0_2 = r0 * r0
     r_tiny = TINY_SEPARATION * h
-    last = listed.shape[1] - 1
-    from_table = len(n_candidates) > 0
-    table = candidates.reshape(-1)
-    room = candidates.shape[1]
+    last = candidates.shape[1] - 1
     for t in numba.prange(len(targets)):
         i = targets[t]
-        n_listed[i, 0] = 0
-        n_listed[i, 1] = 0
         if kind[i] != FLUID:
             continue
         xi = x[i]
         yi = y[i]
-        if from_table:
-            front, back = list_neighbours(i, table, i * room, i * room + n_candidates[i], 0, 0, xi, yi, x, y, kind,
-                                          reach2, r0_2, listed, last)
-        else:
-            front = back = 0
-            first_row, end_row, first_col, last_col = stencil(cell_of[i], ncx, ncy, span)
-            for row in range(first_row, end_row):
-                start, end = row_range(row, first_col, last_col, ncx, cell_start)
-                front, back = list_neighbours(i, order, start, end, front, back, xi, yi, x, y, kind, reach2, r0_2,
-                                              listed, last)
-        n_listed[i, 0] = front
-        n_listed[i, 1] = back
-        if front + back > last:
-            continue
         vxi = vx[i]
         vyi = vy[i]
         rhoi = rho[i]
         fi = rho_diffused[i]
+        n_water = n_candidates[i, 0]
         own_volume = volume[i] * kernel_w(0.0, h, norm)
         sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, own_volume)
         # the loop over the water compiled with the options as constants for the paper's scheme and the modern one:
         # asked every pair, they cost the loop a third of its time
         if not (diffusing or shifting or renormalise):
-            sums = sums_over(sums, i, listed, 0, front, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
-                             rho_diffused, h, norm, r_tiny, False, False, False)
+            sums = water_sums(sums, i, candidates, n_water, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
+                              rho_diffused, h, norm, r_tiny, reach2, n_neigh, False, False, False)
         elif diffusing and shifting and renormalise:
-            sums = sums_over(sums, i, listed, 0, front, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
-                             rho_diffused, h, norm, r_tiny, True, True, True)
+            sums = water_sums(sums, i, candidates, n_water, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
+                              rho_diffused, h, norm, r_tiny, reach2, n_neigh, True, True, True)
         else:
-            sums = sums_over(sums, i, listed, 0, front, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
-                             rho_diffused, h, norm, r_tiny, diffusing, shifting, renormalise)
-        count = front
-        for k in range(last - back, last):
-            j = listed[i, k]
-            if kind[j] != WALL:
-                sums = pair_sums(sums, j, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume, rho_diffused, h,
+            sums = water_sums(sums, i, candidates, n_water, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
+                              rho_diffused, h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, renormalise)
+        count = n_neigh[i]
+        for k in range(last - n_candidates[i, 1], last):
+            j = candidates[i, k]
+            dx = xi - x[j]
+            dy = yi - y[j]
+            r2 = dx * dx + dy * dy
+            if kind[j] != WALL and r2 < reach2:
+                sums = pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, rho_diffused, h,
                                  norm, r_tiny, diffusing, shifting, renormalise)
                 count += 1
         laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled = sums
@@ -281,7 +245,8 @@ def pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau
                correction_xx, correction_xy, correction_yy, h, norm, r_tiny, alpha, beta, renormalise):
     """The acceleration of water particle i from water or ghost neighbour j at offset (dx, dy) = x_i - x_j: pressure,
     artificial viscosity and viscous stress, with the gradient correction L_i = (lxx, lxy, lyy) when renormalising
-    (see pass_two). A neighbour at i's very place (a ghost of a particle on its wall line) adds nothing."""
+    (see pass_two). A neighbour at i's very place (a ghost of a particle on its wall line) adds nothing, and so
+    does one beyond the kernel's reach."""
     r = max(math.sqrt(r2), r_tiny)
     distance2 = viscosity_distance2(r2, h)
     rho_mean = 0.5 * (rho[i] + rho[j])
@@ -314,13 +279,14 @@ def pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau
 
 
 @numba.njit(inline="always", fastmath=True, cache=True)
-def water_forces(i, listed, n_water, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, lxx, lxy,
-                 lyy, correction_xx, correction_xy, correction_yy, h, norm, r_tiny, alpha, beta, renormalise):
-    """The sum of pair_force over the first n_water neighbours of row i, its water."""
+def water_forces(i, candidates, n_water, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, lxx,
+                 lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm, r_tiny, alpha, beta, renormalise):
+    """The sum of pair_force over the n_water water candidates of row i (those beyond the kernel's reach add exact
+    zeros)."""
     accx = 0.0
     accy = 0.0
     for k in range(n_water):
-        j = listed[i, k]
+        j = candidates[i, k]
         dx = x[i] - x[j]
         dy = y[i] - y[j]
         fx, fy = pair_force(i, j, dx, dy, dx * dx + dy * dy, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
@@ -332,10 +298,10 @@ def water_forces(i, listed, n_water, x, y, vx, vy, rho, m, c_sound, p_over_rho2,
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_listed, c_sound, p_over_rho2,
+def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, candidates, n_candidates, c_sound, p_over_rho2,
              tau_xx, tau_xy, tau_yy, correction_xx, correction_xy, correction_yy, body_center, ax, ay, reaction):
     """Momentum equation (6)+(11) with gravity and the virtual-particle force (15) for water particles,
-    over the neighbours pass 1 listed: the water first, then the ghosts and virtual particles.
+    over their candidates as pass_one walks them: the water first, then the ghosts and virtual particles.
 
     Pressure, artificial viscosity and viscous stress act between water and water or ghost neighbours;
     virtual (WALL) neighbours act only through the repulsive force within r0. `reaction[i, b]` collects
@@ -362,8 +328,10 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
     renormalise = constants.renormalise
     norm = kernel_norm(h, DIMENSION)
     r_tiny = TINY_SEPARATION * h
+    reach2 = (SUPPORT * h) ** 2
+    r0_2 = r0 * r0
     n_bodies = reaction.shape[1]
-    last = listed.shape[1] - 1
+    last = candidates.shape[1] - 1
     for i in numba.prange(n_targets):
         for b in range(n_bodies):
             reaction[i, b, 0] = 0.0
@@ -379,18 +347,20 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, listed, n_l
         # the water: no kind to ask and nothing stored, and the option compiled in as a constant (asked every pair,
         # it cost the loop a third of its time)
         if renormalise:
-            accx, accy = water_forces(i, listed, n_listed[i, 0], x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
-                                      tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h,
-                                      norm, r_tiny, alpha, beta, True)
+            accx, accy = water_forces(i, candidates, n_candidates[i, 0], x, y, vx, vy, rho, m, c_sound, p_over_rho2,
+                                      tau_xx, tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy,
+                                      correction_yy, h, norm, r_tiny, alpha, beta, True)
         else:
-            accx, accy = water_forces(i, listed, n_listed[i, 0], x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
-                                      tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h,
-                                      norm, r_tiny, alpha, beta, False)
-        for k in range(last - n_listed[i, 1], last):
-            j = listed[i, k]
+            accx, accy = water_forces(i, candidates, n_candidates[i, 0], x, y, vx, vy, rho, m, c_sound, p_over_rho2,
+                                      tau_xx, tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy,
+                                      correction_yy, h, norm, r_tiny, alpha, beta, False)
+        for k in range(last - n_candidates[i, 1], last):
+            j = candidates[i, k]
             dx = xi - x[j]
             dy = yi - y[j]
             r2 = dx * dx + dy * dy
+            if not r2 < (r0_2 if kind[j] == WALL else reach2):
+                continue
             if kind[j] == WALL:
                 fr = wall_repulsion(math.sqrt(r2), r0, strength, n1, n2)
                 fx = fr * dx

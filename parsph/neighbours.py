@@ -3,7 +3,7 @@ import numba
 import numpy as np
 
 # the type of every table of row numbers and positions the kernels read neighbours through (the cells' starts and
-# order, the candidates, pass 1's list, the ghosts' parents): Numba tests each signed index for a negative value,
+# order, the candidates, the ghosts' parents): Numba tests each signed index for a negative value,
 # which it wraps, at every array access, and an unsigned one it does not (docs/performance.md, session 20)
 ROW_INDEX = np.uint32
 
@@ -170,17 +170,23 @@ def count_pairs_within(x, y, n, radius, cell_of, cell_start, order, ncx, ncy, sp
 def list_candidates(n_rows, x, y, kind, target_kind, wall_kind, reach, wall_reach, cell_of, cell_start, order, ncx,
                     ncy, span, table, n_table):
     """Row i of `table` lists, for each particle i < n_rows of `target_kind`, the rows j != i within `reach` of it
-    (within `wall_reach` for `wall_kind`), in the cells' order, and n_table[i] their number (0 for other kinds).
-    The row's last slot takes every candidate's write once the row is full, so when n_table[i] reaches the row's
-    length the caller widens the table and lists again."""
+    (within `wall_reach` for `wall_kind`), in the cells' order: n_table[i, 0] of `target_kind` from the row's
+    front, then n_table[i, 1] of the other kinds from its back, before the row's last slot (0 and 0 for a
+    particle of another kind).
+
+    The two parts let the force passes walk a row's water in a loop that asks no kind and stores nothing, which
+    the compiler makes four pairs wide. The last slot takes the write of every particle scanned that is not a
+    candidate, so the listing has no branch; when n_table[i, 0] + n_table[i, 1] reaches the row's length the
+    rows overlap, and the caller widens the table and lists again."""
     reach2 = reach * reach
     wall_reach2 = wall_reach * wall_reach
     last = table.shape[1] - 1
     for i in numba.prange(n_rows):
-        n_table[i] = 0
+        n_table[i, 0] = 0
+        n_table[i, 1] = 0
         if kind[i] != target_kind:
             continue
-        n = 0
+        front = back = 0
         first_row, end_row, first_col, last_col = stencil(cell_of[i], ncx, ncy, span)
         for row in range(first_row, end_row):
             start, end = row_range(row, first_col, last_col, ncx, cell_start)
@@ -188,11 +194,15 @@ def list_candidates(n_rows, x, y, kind, target_kind, wall_kind, reach, wall_reac
                 j = order[k]
                 dx = x[i] - x[j]
                 dy = y[i] - y[j]
-                near = (dx * dx + dy * dy < (wall_reach2 if kind[j] == wall_kind else reach2)) & (j != i)
-                # every candidate is written at the row's end, which moves on only for a listed one: no branch
-                table[i, ROW_INDEX(min(n, last))] = j
-                n += near
-        n_table[i] = n
+                r2 = dx * dx + dy * dy
+                same = kind[j] == target_kind
+                near = (r2 < (wall_reach2 if kind[j] == wall_kind else reach2)) & (j != i)
+                slot = min(front, last) if same else max(last - 1 - back, 0)
+                table[i, ROW_INDEX(slot if near else last)] = j
+                front += near & same
+                back += near & (not same)
+        n_table[i, 0] = front
+        n_table[i, 1] = back
 
 
 @numba.njit(cache=True)

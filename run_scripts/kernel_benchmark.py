@@ -64,12 +64,13 @@ def state_of(package, args):
 def kernels_of(sim):
     """The kernels timed, by name, each a call without arguments on the simulation's state."""
     evaluation, P = sim.evaluation, sim.particles
-    listed, n_listed = evaluation.scratch.arrays["listed"], evaluation.scratch.arrays["n_listed"]
     rows = np.arange(P.n_owned)
-    kernels = {"pass 1": lambda: evaluation.pass_one(P, rows, listed, n_listed),
+    # a checkout before session 21 hands the passes a neighbour table that pass 1 lists
+    table = tuple(evaluation.scratch.arrays[name] for name in ("listed", "n_listed") if name in evaluation.scratch.arrays)
+    kernels = {"pass 1": lambda: evaluation.pass_one(P, rows, *table),
                "candidates' table": lambda: evaluation.build_list(P)}
     if hasattr(evaluation, "pass_two"):
-        kernels["pass 2"] = lambda: evaluation.pass_two(P, listed, n_listed)
+        kernels["pass 2"] = lambda: evaluation.pass_two(P, *table)
     return kernels
 
 
@@ -80,8 +81,8 @@ def measure(sides, args):
     kernels = {name: kernels_of(sim) for name, sim in sims.items()}
     for name, sim in sims.items():
         P = sim.particles
-        listed = int(sim.evaluation.scratch.arrays["n_listed"][: P.n_owned].sum())
-        print(f"{name}: {P.n_owned} particles at t = {sim.time:.6g} s, {listed} neighbours listed")
+        print(f"{name}: {P.n_owned} particles at t = {sim.time:.6g} s, {int(P.n_neigh[: P.n_owned].sum())} "
+              f"neighbours within 2h")
     for kernel in kernels["this"]:
         calls = {name: kernels[name][kernel] for name in sides if kernel in kernels[name]}
         for call in calls.values():

@@ -117,41 +117,38 @@ def disordered_block(seed, dx=0.005, h_over_dx=1.0, side=24):
 def pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=0.0, rho_diffused=None, renormalise=False, skin=0.0,
                   listed_at=None, kind=None, room=64, shifting=True):
     """Pass 1's outputs (drho, strain rates, XSPH sums, gradient correction) for water particles with no wall
-    anywhere near (or of the kinds `kind`), and its neighbour table (`listed`, `n_listed`, `room` slots a row);
-    with a skin, over a table of the candidates within 2h + skin of the positions `listed_at` (default: x, y)
-    instead of the cells. Without `shifting`, `diffusion` and `renormalise` the kernel compiled for the paper's
-    scheme runs."""
+    anywhere near (or of the kinds `kind`), over the table of candidates (`candidates`, `n_candidates`, `room` slots
+    a row) within 2h + skin (virtual particles within r0 + skin) of the positions `listed_at` (default: x, y); the
+    rows that overflow their room are left at zero.
+    Without `shifting`, `diffusion` and `renormalise` the kernel compiled for the paper's scheme runs."""
     n = len(x)
     kind = np.full(n, FLUID, np.int8) if kind is None else kind
-    candidates, n_candidates = np.zeros((n, 64), ROW_INDEX), np.zeros(n if skin > 0.0 else 0, np.int32)
-    if skin > 0.0:
-        x_listed, y_listed = (x, y) if listed_at is None else listed_at
-        grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h + skin)
-        grid.build(x_listed, y_listed, n)
-        list_candidates(n, x_listed, y_listed, kind, FLUID, WALL, 2 * h + skin, 0.0, grid.cell_of, grid.cell_start,
-                        grid.order, grid.ncx, grid.ncy, grid.span, candidates, n_candidates)
-        assert n_candidates.max() < candidates.shape[1]
-    grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h)
-    grid.build(x, y, n)
+    constants = kernel_constants(h, diffusion=diffusion, shifting=shifting, renormalise=renormalise)
+    candidates, n_candidates = np.zeros((n, room), ROW_INDEX), np.zeros((n, 2), np.int32)
+    x_listed, y_listed = (x, y) if listed_at is None else listed_at
+    grid = CellGrid(x.min() - 1.0, x.max() + 1.0, y.min() - 1.0, y.max() + 1.0, 2 * h + skin)
+    grid.build(x_listed, y_listed, n)
+    list_candidates(n, x_listed, y_listed, kind, FLUID, WALL, 2 * h + skin, constants.r0 + skin, grid.cell_of,
+                    grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span, candidates, n_candidates)
     out = {k: np.zeros(n) for k in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y",
                                     "concentration", "density_along_shift", "correction_xx", "correction_xy",
                                     "correction_yy")}
-    listed, n_listed, n_neigh = np.zeros((n, room), ROW_INDEX), np.zeros((n, 2), np.int32), np.zeros(n, np.int32)
-    pass_one(kernel_constants(h, diffusion=diffusion, shifting=shifting, renormalise=renormalise), np.arange(n), x, y,
-             vx, vy, rho, m, m / rho, kind, grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span,
-             candidates, n_candidates, out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"],
-             out["grad_c_x"], out["grad_c_y"], out["concentration"], out["density_along_shift"], out["correction_xx"],
-             out["correction_xy"], out["correction_yy"], n_neigh, listed, n_listed,
-             rho if rho_diffused is None else rho_diffused)
-    out["listed"], out["n_listed"] = listed, n_listed
+    n_neigh = np.zeros(n, np.int32)
+    # the rows that fit their room (a row that overflows is widened by the solver before any pass reads it)
+    fitting = np.flatnonzero(n_candidates.sum(axis=1) < room)
+    pass_one(constants, fitting, x, y, vx, vy, rho, m, m / rho, kind, candidates, n_candidates, out["drho"],
+             out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"],
+             out["concentration"], out["density_along_shift"], out["correction_xx"], out["correction_xy"],
+             out["correction_yy"], n_neigh, rho if rho_diffused is None else rho_diffused)
+    out["candidates"], out["n_candidates"], out["n_neigh"] = candidates, n_candidates, n_neigh
     return out
 
 
-def listed_neighbours(listed, n_listed, i):
-    """Row i of pass 1's neighbour table: its water neighbours (from the front) and its ghosts and virtual
-    particles (from the back, before the last slot)."""
-    last = listed.shape[1] - 1
-    return listed[i, : n_listed[i, 0]], listed[i, last - n_listed[i, 1] : last]
+def listed_neighbours(candidates, n_candidates, i):
+    """Row i of the candidates' table: its water (from the front) and its ghosts and virtual particles (from the
+    back, before the last slot)."""
+    last = candidates.shape[1] - 1
+    return candidates[i, : n_candidates[i, 0]], candidates[i, last - n_candidates[i, 1] : last]
 
 
 def kernel_constants(h, **replaced):

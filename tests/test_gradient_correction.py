@@ -39,7 +39,7 @@ def pressure_accelerations(x, y, p, renormalise, rho=None):
     particle_factors(constants, n, p, rho, out["sxx"], out["sxy"], out["syy"], *factors)
     ax, ay = np.zeros(n), np.zeros(n)
     pass_two(constants, n, x, y, still, still, rho, m, np.full(n, FLUID, np.int8), np.zeros(n, np.int16),
-             out["listed"], out["n_listed"], *factors, out["correction_xx"], out["correction_xy"],
+             out["candidates"], out["n_candidates"], *factors, out["correction_xx"], out["correction_xy"],
              out["correction_yy"], np.zeros((1, 2)), ax, ay, np.zeros((n, 1, 3)))
     return ax - constants.gx, ay - constants.gy
 

@@ -75,9 +75,9 @@ def test_wall_particles_far_from_the_water_stay_out_of_the_grid_and_the_water_st
 
 
 @pytest.mark.parametrize("h_over_dx, skin", [(1.0, 0.2), (1.3, 0.5)])
-def test_pass_one_over_candidates_within_a_skin_gives_the_cell_scans_sums_and_neighbours(h_over_dx, skin):
+def test_pass_one_over_candidates_within_a_skin_gives_the_sums_over_the_neighbours_alone(h_over_dx, skin):
     x, y, vx, vy, rho, m, h = disordered_block(11, h_over_dx=h_over_dx)
-    cells = pass_one_sums(x, y, vx, vy, rho, m, h, renormalise=True)
+    cells = pass_one_sums(x, y, vx, vy, rho, m, h, renormalise=True)  # without a skin: the neighbours alone
     # the candidates listed at positions up to half the skin away from the ones pass 1 sees
     rng = np.random.default_rng(3)
     angle = rng.uniform(0.0, 2.0 * np.pi, len(x))
@@ -86,15 +86,22 @@ def test_pass_one_over_candidates_within_a_skin_gives_the_cell_scans_sums_and_ne
                           listed_at=(x - moved * np.cos(angle), y - moved * np.sin(angle)))
     for name in ("drho", "sxx", "sxy", "syy", "xsph_x", "xsph_y", "concentration", "correction_xx"):
         assert np.allclose(table[name], cells[name], rtol=1e-12, atol=1e-12 * np.abs(cells[name]).max()), name
+    assert np.array_equal(table["n_neigh"], cells["n_neigh"])
+    d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
+    np.fill_diagonal(d2, np.inf)
+    assert np.array_equal(cells["n_neigh"], np.count_nonzero(d2 < (2 * h) ** 2, axis=1))
     for i in range(len(x)):
-        water, others = listed_neighbours(table["listed"], table["n_listed"], i)
-        water_by_cells, others_by_cells = listed_neighbours(cells["listed"], cells["n_listed"], i)
-        assert sorted(water) == sorted(water_by_cells) and len(others) == len(others_by_cells) == 0
-    assert cells["n_listed"][:, 0].mean() > 8
+        water, others = listed_neighbours(table["candidates"], table["n_candidates"], i)
+        neighbours, _ = listed_neighbours(cells["candidates"], cells["n_candidates"], i)
+        assert set(neighbours) <= set(water) and len(others) == 0
+    assert cells["n_candidates"][:, 0].mean() > 8
+    # the skin's candidates beyond the reach were summed too, as exact zeros
+    assert table["n_candidates"][:, 0].sum() > cells["n_candidates"][:, 0].sum()
 
 
 @pytest.mark.parametrize("room", [64, 12])
-def test_pass_one_lists_water_in_front_and_ghosts_and_virtual_particles_behind_and_sums_ghosts_like_water(room):
+def test_candidates_list_water_in_front_and_ghosts_and_virtual_particles_behind_and_pass_one_sums_ghosts_like_water(
+        room):
     x, y, vx, vy, rho, m, h = disordered_block(11)
     n = len(x)
     kind = np.random.default_rng(5).choice(np.array([FLUID, GHOST, WALL], np.int8), n, p=[0.75, 0.15, 0.1])
@@ -104,18 +111,18 @@ def test_pass_one_lists_water_in_front_and_ghosts_and_virtual_particles_behind_a
     r0 = kernel_constants(h).r0
     fitted = 0
     for i in np.flatnonzero(kind == FLUID):
-        water, others = (set(row.tolist()) for row in listed_neighbours(out["listed"], out["n_listed"], i))
+        water, others = (set(row.tolist()) for row in listed_neighbours(out["candidates"], out["n_candidates"], i))
         expected_water = set(np.flatnonzero((d2[i] < (2 * h) ** 2) & (kind == FLUID)).tolist())
         expected_others = set(np.flatnonzero(((d2[i] < (2 * h) ** 2) & (kind == GHOST))
                                              | ((d2[i] < r0 ** 2) & (kind == WALL))).tolist())
-        assert out["n_listed"][i].tolist() == [len(expected_water), len(expected_others)]
-        if out["n_listed"][i].sum() < room:  # else the row overflowed and the caller widens the table
+        assert out["n_candidates"][i].tolist() == [len(expected_water), len(expected_others)]
+        if out["n_candidates"][i].sum() < room:  # else the row overflowed and the caller widens the table
             assert water == expected_water and others == expected_others
             fitted += 1
     assert fitted > 50 and (room == 64) == (fitted == np.count_nonzero(kind == FLUID))
     # the same sums with the ghosts labelled water: ghosts are pass 1's neighbours like water, walls are not
     as_water = pass_one_sums(x, y, vx, vy, rho, m, h, kind=np.where(kind == GHOST, FLUID, kind).astype(np.int8))
-    targets = (kind == FLUID) & (out["n_listed"].sum(axis=1) < room)
+    targets = (kind == FLUID) & (out["n_candidates"].sum(axis=1) < room)
     for name in ("drho", "sxx", "sxy", "xsph_x", "concentration"):
         scale = np.abs(as_water[name][targets]).max()
         assert np.allclose(out[name][targets], as_water[name][targets], rtol=0.0, atol=1e-12 * scale), name

@@ -78,8 +78,8 @@ def test_pass_two_gives_the_papers_momentum_equation_with_its_artificial_viscosi
     factors = [np.zeros(n) for _ in range(5)]
     particle_factors(constants, n, p, rho, out["sxx"], out["sxy"], out["syy"], *factors)
     ax, ay = np.zeros(n), np.zeros(n)
-    pass_two(constants, n, x, y, vx, vy, rho, m, np.full(n, FLUID, np.int8), np.zeros(n, np.int16), out["listed"],
-             out["n_listed"], *factors, out["correction_xx"], out["correction_xy"], out["correction_yy"],
+    pass_two(constants, n, x, y, vx, vy, rho, m, np.full(n, FLUID, np.int8), np.zeros(n, np.int16), out["candidates"],
+             out["n_candidates"], *factors, out["correction_xx"], out["correction_xy"], out["correction_yy"],
              np.zeros((1, 2)), ax, ay, np.zeros((n, 1, 3)))
     strain = {name: out[name] for name in ("sxx", "sxy", "syy")}
     expected_x, expected_y = paper_pass_two(x, y, vx, vy, rho, m, p, strain, constants)

@@ -9,7 +9,7 @@ from helpers import kernel_constants, tank_case
 from parsph.geometries import GEOMETRIES
 from parsph.geometries.tank import TANK
 from parsph.interactions import particle_factors, pass_one, pass_two
-from parsph.neighbours import ROW_INDEX, CellGrid
+from parsph.neighbours import ROW_INDEX, CellGrid, list_candidates
 from parsph.outputs import DiagnosticsCSV, RunRecord
 from parsph.particles import FLUID, WALL
 from parsph.solver import BlowUp, Simulation
@@ -29,22 +29,21 @@ def two_particle_accelerations(vx0, vx1, kinds=(FLUID, FLUID), gap=0.8, h=0.01):
                                     "concentration", "density_along_shift", "correction_xx", "correction_xy",
                                     "correction_yy", "ax", "ay")}
     n_neigh = np.zeros(2, np.int32)
-    grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
-    grid.build(x, y, 2)
-    # the cells scanned, no table of candidates
-    args = (grid.cell_of, grid.cell_start, grid.order, grid.ncx, grid.ncy, grid.span, np.zeros((2, 1), ROW_INDEX),
-            np.zeros(0, np.int32))
-    listed, n_listed = np.zeros((2, 8), ROW_INDEX), np.zeros((2, 2), np.int32)
     # no viscous stress: a receding pair then feels nothing at p = 0
     constants = kernel_constants(h, strength=10.0, viscosity=0.0)
-    pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, m / rho, kind, *args, out["drho"], out["sxx"], out["sxy"],
-             out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"], out["concentration"],
-             out["density_along_shift"], out["correction_xx"], out["correction_xy"], out["correction_yy"], n_neigh,
-             listed, n_listed, rho)
+    grid = CellGrid(-0.05, 0.05, -0.05, 0.05, 2 * h)
+    grid.build(x, y, 2)
+    candidates, n_candidates = np.zeros((2, 8), ROW_INDEX), np.zeros((2, 2), np.int32)
+    list_candidates(2, x, y, kind, FLUID, WALL, 2 * h, constants.r0, grid.cell_of, grid.cell_start, grid.order,
+                    grid.ncx, grid.ncy, grid.span, candidates, n_candidates)
+    pass_one(constants, np.arange(2), x, y, vx, vy, rho, m, m / rho, kind, candidates, n_candidates, out["drho"],
+             out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"], out["grad_c_y"],
+             out["concentration"], out["density_along_shift"], out["correction_xx"], out["correction_xy"],
+             out["correction_yy"], n_neigh, rho)
     reaction = np.zeros((2, 1, 3))
     factors = [np.zeros(2) for _ in range(5)]
     particle_factors(constants, 2, p, rho, out["sxx"], out["sxy"], out["syy"], *factors)
-    pass_two(constants, 2, x, y, vx, vy, rho, m, kind, body, listed, n_listed, *factors, out["correction_xx"],
+    pass_two(constants, 2, x, y, vx, vy, rho, m, kind, body, candidates, n_candidates, *factors, out["correction_xx"],
              out["correction_xy"], out["correction_yy"], np.zeros((1, 2)), out["ax"], out["ay"], reaction)
     return out, reaction
 
@@ -153,14 +152,15 @@ def test_a_plugin_that_does_not_schedule_its_next_output_stops_the_run_by_name(c
 
 
 def test_a_neighbour_table_too_narrow_is_widened_and_gives_the_same_forces(comm):
-    case = tank_case(sph={"h_over_dx": 1.3})
+    # without a skin every evaluation lists the neighbours afresh, so the narrow room applies at the next one
+    case = tank_case(sph={"h_over_dx": 1.3}, parallel={"neighbour_skin": 0.0})
     roomy = Simulation(case, comm)
     narrow = Simulation(case, comm)
-    narrow.evaluation.list_room = 3
+    narrow.evaluation.candidate_room = 3
     narrow.evaluate()
     P, Q = roomy.particles, narrow.particles
     water = P.fluid_mask()
-    assert narrow.evaluation.list_room > 20  # h = 1.3 dx holds about 20 neighbours within 2h
+    assert narrow.evaluation.candidate_room > 20  # h = 1.3 dx holds about 20 neighbours within 2h
     assert np.count_nonzero(Q.owned("n_neigh")[water] > 3) > 0.9 * np.count_nonzero(water)
     for name in ("ax", "ay", "drho", "sxx"):
         assert np.array_equal(Q.owned(name), P.owned(name)), name
