@@ -58,8 +58,8 @@ SCHEMA = {
             "initial_jitter, since a lattice whose volumes tile the water does not move", non_negative=True),
         Key("scheme", str, "paper", "", "'paper': the paper's method, every key below at its default; 'modern': "
             "density_diffusion = 'fourtakas', wall_layout = 'surface_fitted', shifting = 'fickian', "
-            "gradient_correction = 'renormalised', particle_mass = 'initial_density' and shifting_speed = "
-            "'particle_speed' unless the case sets them (README, Schemes)",
+            "gradient_correction = 'renormalised', particle_mass = 'initial_density', shifting_speed = "
+            "'particle_speed' and viscous_strain = 'current' unless the case sets them (README, Schemes)",
             choices=("paper", "modern")),
         Key("density_diffusion", str, "none", "", "a diffusion term in the continuity equation (5), delta h c0 "
             "times a Laplacian of the density over the water neighbours: 'none', the paper's; 'molteni' (Molteni & "
@@ -104,6 +104,12 @@ SCHEMA = {
             "whatever the particles' arrangement and the pair forces stay opposite; faded out where the support is "
             "cut off (det M from 0.8 down to 0.6: a free surface) (README, Schemes)",
             choices=("none", "renormalised")),
+        Key("viscous_strain", str, "previous", "", "the strain rate the viscous stress of (11) takes: 'previous', the "
+            "one the last force evaluation left, so that one walk over the pairs gives the density rate, the strain "
+            "rate, the XSPH sum and the accelerations (DualSPHysics likewise takes its viscous stress from the "
+            "interaction before); 'current', this evaluation's, from a first walk over the pairs before a second "
+            "gives the accelerations, which the renormalised gradient needs for its correction (README, Schemes)",
+            choices=("previous", "current")),
         Key("initial_pressure", str, "hydrostatic", "", "initial water state: 'hydrostatic' density or 'uniform' rho0",
             choices=("hydrostatic", "uniform")),
         Key("particle_mass", str, "rho0", "", "each water particle's mass: 'rho0' dx^2 (the paper's), or "
@@ -361,7 +367,8 @@ def _resolve_gauges(tables, source):
 # what [sph] scheme sets, for the keys a case leaves out
 SCHEMES = {"paper": {}, "modern": {"density_diffusion": "fourtakas", "wall_layout": "surface_fitted",
                                    "shifting": "fickian", "gradient_correction": "renormalised",
-                                   "particle_mass": "initial_density", "shifting_speed": "particle_speed"}}
+                                   "particle_mass": "initial_density", "shifting_speed": "particle_speed",
+                                   "viscous_strain": "current"}}
 
 
 def validate(raw: dict, source: str = "<case>") -> Case:
@@ -405,6 +412,14 @@ def _check_consistency(case, source):
     if not isinstance(dt, str) and dt <= 0:
         raise CaseError(f"{source}: [time] dt = {dt!r}: must be > 0")
     _check_xsph(case, source)
+    if case.sph.viscous_strain == "previous" and case.sph.gradient_correction == "renormalised":
+        raise CaseError(f"{source}: [sph] viscous_strain = 'previous' with gradient_correction = 'renormalised': the "
+                        "correction of a pair's far end comes from this evaluation's first walk over the pairs, so the "
+                        "accelerations need a second one; set viscous_strain = 'current'")
+    if case.sph.viscous_strain == "previous" and case.parallel.strain_halo == "wide":
+        raise CaseError(f"{source}: [parallel] strain_halo = 'wide' with [sph] viscous_strain = 'previous': the wide "
+                        "halo computes the halo's strain rate within the evaluation, which 'previous' does not read "
+                        "(the halo carries the last one); set viscous_strain = 'current' or strain_halo = 'exchange'")
     if case.sph.packing_iterations and not case.sph.initial_jitter:
         raise CaseError(f"{source}: [sph] packing_iterations = {case.sph.packing_iterations} without initial_jitter: "
                         "inside a lattice whose volumes tile the water the particle concentration has no gradient, so "

@@ -156,8 +156,9 @@ class Domain:
         P.keep_owned(keep)
         P.add_owned(**{name: received[:, c].astype(FIELDS[name].dtype) for c, name in enumerate(names)})
 
-    def exchange_halo(self, particles: ParticleSet) -> None:
-        """Append copies of the partners' owned particles within `reach` of this rank's slab as halo rows."""
+    def exchange_halo(self, particles: ParticleSet, names: Sequence[str] = HALO_FIELDS) -> None:
+        """Append copies of the partners' owned particles within `reach` of this rank's slab as halo rows, with the
+        named fields."""
         P = particles
         P.n_halo = P.n_ghost = 0
         if self.size == 1:
@@ -167,20 +168,20 @@ class Domain:
                  for other in self.partners]
         self._halo_send = np.concatenate(sends) if sends else np.zeros(0, np.int64)
         self._halo_counts = np.array([len(near) for near in sends], np.int64)
-        received, self._halo_recv_counts = self._exchange(self._pack(P, HALO_FIELDS), self._halo_counts)
+        received, self._halo_recv_counts = self._exchange(self._pack(P, names), self._halo_counts)
         n = received.shape[0]
         P.reserve(P.n_owned + n)
-        for c, name in enumerate(HALO_FIELDS):
+        for c, name in enumerate(names):
             P.arrays[name][P.n_owned : P.n_owned + n] = received[:, c]
         P.n_halo = n
 
-    def refresh_halo(self, particles: ParticleSet) -> None:
-        """The halo rows of the last exchange again, with their owners' values now; the owned rows of every rank
-        must be those of that exchange."""
+    def refresh_halo(self, particles: ParticleSet, names: Sequence[str] = HALO_FIELDS) -> None:
+        """The halo rows of the last exchange again, with their owners' values of the named fields now; the owned
+        rows of every rank must be those of that exchange."""
         if self.size == 1:
             return
         particles.n_halo = int(self._halo_recv_counts.sum())
-        self.finish_halo_update(particles, self.start_halo_update(particles, HALO_FIELDS))
+        self.finish_halo_update(particles, self.start_halo_update(particles, names))
 
     def split_rows(self, n_owned: int) -> tuple[np.ndarray, np.ndarray]:
         """The owned rows other ranks hold as halo (since the last exchange), and the other owned rows."""

@@ -9,9 +9,9 @@ import numba
 import numpy as np
 
 from .formulas import SUPPORT, tait_density, tait_pressure
-from .interactions import KernelConstants, particle_factors, pass_one, pass_two
+from .interactions import KernelConstants, one_pass, particle_factors, pass_one, pass_two
 from .neighbours import ROW_INDEX, CellGrid, largest_displacement, list_candidates
-from .particles import CORRECTION_FIELDS, FLUID, GHOST, STRAIN_FIELDS, WALL
+from .particles import CORRECTION_FIELDS, FLUID, GHOST, HALO_FIELDS, STRAIN_FIELDS, WALL
 from .walls import assign_ghosts, copy_from_parents, count_ghosts, mirror_tensor, place_ghosts
 
 
@@ -87,6 +87,10 @@ class ForceEvaluation:
         self.wide_halo = case.parallel.strain_halo == "wide"
         self.after_pass_one = tuple(name for name in STRAIN_FIELDS
                                     if self.constants.renormalise or name not in CORRECTION_FIELDS)
+        # one walk over the pairs with the viscous stress of the previous evaluation's strain rate, which the halo
+        # then carries with the positions; or two, the strain rate between them
+        self.one_pass = s.viscous_strain == "previous"
+        self.halo_fields = HALO_FIELDS + (self.after_pass_one if self.one_pass else ())
         self.ghost_gravity_head = case.fluid.gravity if s.ghost_pressure == "hydrostatic" else 0.0
         self.ghost_reach = s.ghost_kappa * self.h
         # the candidates' table kept within a skin (0: the neighbours listed every evaluation), and what it was built
@@ -122,6 +126,14 @@ class ForceEvaluation:
             self.rho_diffused = self.diffused_density(P)
             self.volume = buffer("volume", n)
             np.divide(P.m[:n], P.rho[:n], out=self.volume[:n])
+        if self.one_pass:
+            with phase("ghosts"):
+                self.mirror_strain(P)
+            with phase("pressure"):
+                self.particle_factors(P)
+            with phase("pass 1 and 2"):
+                self.both_passes(P)
+            return n
         if self.wide_halo:
             sent_first, rest = np.zeros(0, np.int64), np.arange(P.n_owned + P.n_halo)
         else:
@@ -137,13 +149,19 @@ class ForceEvaluation:
         with phase("strain exchange"):
             domain.finish_halo_update(P, pending)
         with phase("ghosts"):
-            mirror_tensor(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, P.n_owned + P.n_halo, n)
-            if self.constants.renormalise:
-                mirror_tensor(P.correction_xx, P.correction_xy, P.correction_yy, self.ghost_parent,
-                              self.ghost_reflection, P.n_owned + P.n_halo, n)
+            self.mirror_strain(P)
         with phase("pass 2"):
+            self.particle_factors(P)
             self.pass_two(P)
         return n
+
+    def mirror_strain(self, P):
+        """Each ghost row's strain rate (and gradient correction) as its parent's, mirrored."""
+        n_src, n = P.n_owned + P.n_halo, P.n_total
+        mirror_tensor(P.sxx, P.sxy, P.syy, self.ghost_parent, self.ghost_reflection, n_src, n)
+        if self.constants.renormalise:
+            mirror_tensor(P.correction_xx, P.correction_xy, P.correction_yy, self.ghost_parent, self.ghost_reflection,
+                          n_src, n)
 
     def gather_neighbours(self, P, domain, rebuild):
         """The halo and ghost rows, and with `rebuild` the grid and the list: chosen afresh from the particles'
@@ -151,9 +169,9 @@ class ForceEvaluation:
         phase = self.timers.phase
         with phase("halo"):
             if rebuild:
-                domain.exchange_halo(P)
+                domain.exchange_halo(P, self.halo_fields)
             else:
-                domain.refresh_halo(P)
+                domain.refresh_halo(P, self.halo_fields)
         with phase("ghosts"):
             self.make_ghosts(P, rebuild)
         if rebuild:
@@ -245,20 +263,29 @@ class ForceEvaluation:
                  P.concentration, P.density_along_shift, P.correction_xx, P.correction_xy, P.correction_yy, P.n_neigh,
                  self.rho_diffused)
 
-    def pass_two(self, P):
-        """Accelerations of the owned water, and each owned row's share of the reaction on every wall body, over their
-        candidates."""
+    def particle_factors(self, P):
+        """Every row's sound speed, p / rho^2 and viscous stress over rho^2 (interactions.particle_factors), and the
+        rows of the reaction on the wall bodies, for the walk that gives the accelerations."""
         n = P.n_total
         buffer = self.scratch.get
-        reaction = buffer("reaction", n, shape=(len(self.walls.bodies), 3))
-        c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy = (buffer(name, n) for name in
-                                                        ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
-        particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, c_sound, p_over_rho2, tau_xx, tau_xy,
-                         tau_yy)
+        self.factors = tuple(buffer(name, n) for name in ("c_sound", "p_over_rho2", "tau_xx", "tau_xy", "tau_yy"))
+        particle_factors(self.constants, n, P.p, P.rho, P.sxx, P.sxy, P.syy, *self.factors)
+        self.reaction = buffer("reaction", n, shape=(len(self.walls.bodies), 3))
+
+    def pass_two(self, P):
+        """Accelerations of the owned water, and each owned row's share of the reaction on every wall body, over their
+        candidates, from the factors of particle_factors."""
         pass_two(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, P.kind, P.body, self.candidates,
-                 self.n_candidates, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, P.correction_xx, P.correction_xy, P.correction_yy,
-                 self.walls.body_centres, P.ax, P.ay, reaction)
-        self.reaction = reaction
+                 self.n_candidates, *self.factors, P.correction_xx, P.correction_xy, P.correction_yy,
+                 self.walls.body_centres, P.ax, P.ay, self.reaction)
+
+    def both_passes(self, P):
+        """pass_one's sums and pass_two's accelerations of the owned water in one walk (interactions.one_pass), with
+        the viscous stress of the strain rate the rows held before it."""
+        one_pass(self.constants, P.n_owned, P.x, P.y, P.vx, P.vy, P.rho, P.m, self.volume, P.kind, P.body,
+                 self.candidates, self.n_candidates, *self.factors, P.drho, P.sxx, P.sxy, P.syy, P.xsph_x, P.xsph_y,
+                 P.grad_c_x, P.grad_c_y, P.concentration, P.density_along_shift, P.correction_xx, P.correction_xy,
+                 P.correction_yy, P.n_neigh, self.rho_diffused, self.walls.body_centres, P.ax, P.ay, self.reaction)
 
     def diffused_density(self, P):
         """What the density diffusion evens out: the density ('molteni', and 'none', where it is not read), or

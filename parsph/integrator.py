@@ -4,7 +4,9 @@ Why kick-drift-kick: it is second order and time-reversible for the conservative
 evaluation per step (a predictor-corrector needs two), and is the integrator of the large SPH codes
 (Gadget's KDK). Velocity-dependent terms (artificial viscosity, viscous stress, continuity, XSPH) are
 evaluated with the velocity and density predicted to the end of the step, v^n+1/2 + dt/2 a^n, as Gadget
-and Springel (2010) do, which keeps the scheme second order for them too. One step:
+and Springel (2010) do, which keeps the scheme second order for them too; the viscous stress, with [sph]
+viscous_strain = "previous" (the default), takes the strain rate of the step before's prediction, a first-order lag
+in a term about 1e-5 of the largest acceleration (docs/method.md, section 7.2). One step:
 
     kick:    v^{n+1/2} = v^n + dt/2 a^n,           rho^{n+1/2} = rho^n + dt/2 drho^n
     drift:   x^{n+1}   = x^n + dt v^{n+1/2}        ('position' XSPH: + dt eps xsph^n)

@@ -126,6 +126,48 @@ def water_sums(sums, i, candidates, n_water, xi, yi, vxi, vyi, rhoi, fi, x, y, v
     return sums
 
 
+@numba.njit(inline="always", fastmath=True, cache=True)
+def ghost_sums(sums, i, candidates, n_other, last, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume, kind,
+               rho_diffused, h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, renormalise):
+    """pair_sums over the ghosts within the kernel's reach among the n_other candidates at the back of row i (its
+    virtual particles take no part), each counted in n_neigh[i]."""
+    count = 0
+    for k in range(last - n_other, last):
+        j = candidates[i, k]
+        dx = xi - x[j]
+        dy = yi - y[j]
+        r2 = dx * dx + dy * dy
+        if kind[j] != WALL and r2 < reach2:
+            sums = pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, rho_diffused, h, norm,
+                             r_tiny, diffusing, shifting, renormalise)
+            count += 1
+    n_neigh[i] += count
+    return sums
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def store_sums(i, sums, rhoi, diffusion, shifting, renormalise, drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x,
+               grad_c_y, concentration, density_along_shift, correction_xx, correction_xy, correction_yy):
+    """Row i's continuity rate, strain rate, XSPH sum and the options' outputs from its pass 1 sums."""
+    laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled = sums
+    div = gxx + gyy
+    drho[i] = -rhoi * div + diffusion * laplacian
+    sxx[i] = 2.0 * gxx - 2.0 / 3.0 * div
+    syy[i] = 2.0 * gyy - 2.0 / 3.0 * div
+    sxy[i] = gxy + gyx
+    xsph_x[i] = sx
+    xsph_y[i] = sy
+    if shifting:
+        grad_c_x[i] = cx
+        grad_c_y[i] = cy
+        concentration[i] = filled
+        density_along_shift[i] = -(cx * rx + cy * ry)
+    lxx, lxy, lyy = gradient_correction(mxx, mxy, myy) if renormalise else (1.0, 0.0, 1.0)
+    correction_xx[i] = lxx
+    correction_xy[i] = lxy
+    correction_yy[i] = lyy
+
+
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_one(constants, targets, x, y, vx, vy, rho, m, volume, kind, candidates, n_candidates, drho, sxx, sxy, syy,
              xsph_x, xsph_y, grad_c_x, grad_c_y, concentration, density_along_shift, correction_xx, correction_xy,
@@ -194,34 +236,11 @@ def pass_one(constants, targets, x, y, vx, vy, rho, m, volume, kind, candidates,
         else:
             sums = water_sums(sums, i, candidates, n_water, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
                               rho_diffused, h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, renormalise)
-        count = n_neigh[i]
-        for k in range(last - n_candidates[i, 1], last):
-            j = candidates[i, k]
-            dx = xi - x[j]
-            dy = yi - y[j]
-            r2 = dx * dx + dy * dy
-            if kind[j] != WALL and r2 < reach2:
-                sums = pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, rho_diffused, h,
-                                 norm, r_tiny, diffusing, shifting, renormalise)
-                count += 1
-        laplacian, gxx, gxy, gyx, gyy, sx, sy, cx, cy, rx, ry, mxx, mxy, myy, filled = sums
-        div = gxx + gyy
-        drho[i] = -rhoi * div + diffusion * laplacian
-        sxx[i] = 2.0 * gxx - 2.0 / 3.0 * div
-        syy[i] = 2.0 * gyy - 2.0 / 3.0 * div
-        sxy[i] = gxy + gyx
-        xsph_x[i] = sx
-        xsph_y[i] = sy
-        if shifting:
-            grad_c_x[i] = cx
-            grad_c_y[i] = cy
-            concentration[i] = filled
-            density_along_shift[i] = -(cx * rx + cy * ry)
-        lxx, lxy, lyy = gradient_correction(mxx, mxy, myy) if renormalise else (1.0, 0.0, 1.0)
-        correction_xx[i] = lxx
-        correction_xy[i] = lxy
-        correction_yy[i] = lyy
-        n_neigh[i] = count
+        sums = ghost_sums(sums, i, candidates, n_candidates[i, 1], last, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho,
+                          m, volume, kind, rho_diffused, h, norm, r_tiny, reach2, n_neigh, diffusing, shifting,
+                          renormalise)
+        store_sums(i, sums, rhoi, diffusion, shifting, renormalise, drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x,
+                   grad_c_y, concentration, density_along_shift, correction_xx, correction_xy, correction_yy)
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -297,6 +316,63 @@ def water_forces(i, candidates, n_water, x, y, vx, vy, rho, m, c_sound, p_over_r
     return accx, accy
 
 
+@numba.njit(inline="always", fastmath=True, cache=True)
+def clear_reaction(i, reaction):
+    """Row i's share of the reaction on every wall body, zeroed before its wall forces add to it."""
+    for b in range(reaction.shape[1]):
+        reaction[i, b, 0] = 0.0
+        reaction[i, b, 1] = 0.0
+        reaction[i, b, 2] = 0.0
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def wall_forces(constants, i, candidates, n_other, last, accx, accy, x, y, vx, vy, rho, m, kind, body, c_sound,
+                p_over_rho2, tau_xx, tau_xy, tau_yy, correction_xx, correction_xy, correction_yy, body_center, reaction,
+                renormalise):
+    """(accx, accy) with the forces of the ghosts within 2h and the virtual particles within r0 among the n_other
+    candidates at the back of row i added, and their reaction on each wall body added to reaction[i]. (The case's
+    constants come as one argument: Python hands a call of 30 arguments or more over as a tuple, which Numba cannot
+    inline.)"""
+    h = constants.h
+    r0 = constants.r0
+    norm = kernel_norm(h, DIMENSION)
+    r_tiny = TINY_SEPARATION * h
+    reach2 = (SUPPORT * h) ** 2
+    r0_2 = r0 * r0
+    xi = x[i]
+    yi = y[i]
+    lxx, lxy, lyy = (correction_xx[i], correction_xy[i], correction_yy[i]) if renormalise else (1.0, 0.0, 1.0)
+    for k in range(last - n_other, last):
+        j = candidates[i, k]
+        dx = xi - x[j]
+        dy = yi - y[j]
+        r2 = dx * dx + dy * dy
+        if not r2 < (r0_2 if kind[j] == WALL else reach2):
+            continue
+        if kind[j] == WALL:
+            fr = wall_repulsion(math.sqrt(r2), r0, constants.strength, constants.n1, constants.n2)
+            fx = fr * dx
+            fy = fr * dy
+            px = x[j]
+            py = y[j]
+        else:
+            fx, fy = pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy,
+                                lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm, r_tiny,
+                                constants.alpha, constants.beta, renormalise)
+            # a ghost: its force on i is reacted by the wall line, midway to the parent's image
+            px = 0.5 * (xi + x[j])
+            py = 0.5 * (yi + y[j])
+        accx += fx
+        accy += fy
+        bj = body[j]
+        rfx = -m[i] * fx
+        rfy = -m[i] * fy
+        reaction[i, bj, 0] += rfx
+        reaction[i, bj, 1] += rfy
+        reaction[i, bj, 2] += (px - body_center[bj, 0]) * rfy - (py - body_center[bj, 1]) * rfx
+    return accx, accy
+
+
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, candidates, n_candidates, c_sound, p_over_rho2,
              tau_xx, tau_xy, tau_yy, correction_xx, correction_xy, correction_yy, body_center, ax, ay, reaction):
@@ -319,28 +395,16 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, candidates,
     h = constants.h
     alpha = constants.alpha
     beta = constants.beta
-    r0 = constants.r0
-    strength = constants.strength
-    n1 = constants.n1
-    n2 = constants.n2
     gx = constants.gx
     gy = constants.gy
     renormalise = constants.renormalise
     norm = kernel_norm(h, DIMENSION)
     r_tiny = TINY_SEPARATION * h
-    reach2 = (SUPPORT * h) ** 2
-    r0_2 = r0 * r0
-    n_bodies = reaction.shape[1]
     last = candidates.shape[1] - 1
     for i in numba.prange(n_targets):
-        for b in range(n_bodies):
-            reaction[i, b, 0] = 0.0
-            reaction[i, b, 1] = 0.0
-            reaction[i, b, 2] = 0.0
+        clear_reaction(i, reaction)
         if kind[i] != FLUID:
             continue
-        xi = x[i]
-        yi = y[i]
         lxx = correction_xx[i]
         lxy = correction_xy[i]
         lyy = correction_yy[i]
@@ -354,34 +418,107 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, candidates,
             accx, accy = water_forces(i, candidates, n_candidates[i, 0], x, y, vx, vy, rho, m, c_sound, p_over_rho2,
                                       tau_xx, tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy,
                                       correction_yy, h, norm, r_tiny, alpha, beta, False)
-        for k in range(last - n_candidates[i, 1], last):
-            j = candidates[i, k]
-            dx = xi - x[j]
-            dy = yi - y[j]
-            r2 = dx * dx + dy * dy
-            if not r2 < (r0_2 if kind[j] == WALL else reach2):
-                continue
-            if kind[j] == WALL:
-                fr = wall_repulsion(math.sqrt(r2), r0, strength, n1, n2)
-                fx = fr * dx
-                fy = fr * dy
-                px = x[j]
-                py = y[j]
-            else:
-                fx, fy = pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy,
-                                    tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm,
-                                    r_tiny, alpha, beta, renormalise)
-                # a ghost: its force on i is reacted by the wall line, midway to the parent's image
-                px = 0.5 * (xi + x[j])
-                py = 0.5 * (yi + y[j])
-            accx += fx
-            accy += fy
-            bj = body[j]
-            rfx = -m[i] * fx
-            rfy = -m[i] * fy
-            reaction[i, bj, 0] += rfx
-            reaction[i, bj, 1] += rfy
-            reaction[i, bj, 2] += (px - body_center[bj, 0]) * rfy - (py - body_center[bj, 1]) * rfx
+        accx, accy = wall_forces(constants, i, candidates, n_candidates[i, 1], last, accx, accy, x, y, vx, vy, rho, m,
+                                 kind, body, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, correction_xx,
+                                 correction_xy, correction_yy, body_center, reaction, renormalise)
+        ax[i] = accx + gx
+        ay[i] = accy + gy
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy, rho, m, volume, rho_diffused,
+                          c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay, diffusing, shifting):
+    """water_sums and water_forces (without the gradient correction) in one loop over row i's water candidates,
+    which reads each neighbour once: the sums returned, the neighbours within reach in n_neigh[i], the acceleration
+    in (ax[i], ay[i])."""
+    h = constants.h
+    norm = kernel_norm(h, DIMENSION)
+    r_tiny = TINY_SEPARATION * h
+    reach2 = (SUPPORT * h) ** 2
+    xi = x[i]
+    yi = y[i]
+    vxi = vx[i]
+    vyi = vy[i]
+    rhoi = rho[i]
+    fi = rho_diffused[i]
+    count = 0
+    accx = 0.0
+    accy = 0.0
+    for k in range(n_water):
+        j = candidates[i, k]
+        dx = xi - x[j]
+        dy = yi - y[j]
+        r2 = dx * dx + dy * dy
+        count += r2 < reach2
+        sums = pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, rho_diffused, h, norm,
+                         r_tiny, diffusing, shifting, False)
+        # without the gradient correction pair_force reads no corrections: the stress arrays stand in for them
+        fx, fy = pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy,
+                            1.0, 0.0, 1.0, tau_xx, tau_xy, tau_yy, h, norm, r_tiny, constants.alpha, constants.beta,
+                            False)
+        accx += fx
+        accy += fy
+    n_neigh[i] = count
+    ax[i] = accx
+    ay[i] = accy
+    return sums
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def one_pass(constants, n_targets, x, y, vx, vy, rho, m, volume, kind, body, candidates, n_candidates, c_sound,
+             p_over_rho2, tau_xx, tau_xy, tau_yy, drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x, grad_c_y,
+             concentration, density_along_shift, correction_xx, correction_xy, correction_yy, n_neigh, rho_diffused,
+             body_center, ax, ay, reaction):
+    """pass_one's sums and pass_two's accelerations and reactions of the water among the first n_targets rows, in one
+    walk over their candidates, for a scheme without the gradient correction ([sph] viscous_strain = 'previous').
+
+    The viscous stress tau_* comes from the strain rate the previous evaluation left (particle_factors of the sxx,
+    sxy, syy this one then overwrites for its rows), so that nothing of this evaluation's first sums is needed by a
+    neighbour's momentum: each neighbour's fields are read once for both, and no strain rate travels between the
+    ranks in the middle of the evaluation (condition I's tank: 0.53-0.6 of the two passes' time; docs/performance.md,
+    session 21). The stress is that of the neighbours' velocities one step earlier, a first-order lag in a term
+    about 1e-4 of the pressure gradient's at the paper's conditions (README, Schemes).
+    """
+    h = constants.h
+    gx = constants.gx
+    gy = constants.gy
+    diffusion = constants.diffusion
+    diffusing = diffusion > 0.0
+    shifting = constants.shifting
+    norm = kernel_norm(h, DIMENSION)
+    reach2 = (SUPPORT * h) ** 2
+    r_tiny = TINY_SEPARATION * h
+    last = candidates.shape[1] - 1
+    for i in numba.prange(n_targets):
+        clear_reaction(i, reaction)
+        if kind[i] != FLUID:
+            continue
+        xi = x[i]
+        yi = y[i]
+        vxi = vx[i]
+        vyi = vy[i]
+        rhoi = rho[i]
+        fi = rho_diffused[i]
+        n_water = n_candidates[i, 0]
+        own_volume = volume[i] * kernel_w(0.0, h, norm)
+        sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, own_volume)
+        # the paper's scheme compiled with its options as constants (see pass_one)
+        if not (diffusing or shifting):
+            sums = water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy, rho, m, volume,
+                                         rho_diffused, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay,
+                                         False, False)
+        else:
+            sums = water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy, rho, m, volume,
+                                         rho_diffused, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay,
+                                         diffusing, shifting)
+        n_other = n_candidates[i, 1]
+        sums = ghost_sums(sums, i, candidates, n_other, last, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
+                          kind, rho_diffused, h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, False)
+        store_sums(i, sums, rhoi, diffusion, shifting, False, drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x,
+                   grad_c_y, concentration, density_along_shift, correction_xx, correction_xy, correction_yy)
+        accx, accy = wall_forces(constants, i, candidates, n_other, last, ax[i], ay[i], x, y, vx, vy, rho, m, kind,
+                                 body, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, correction_xx, correction_xy,
+                                 correction_yy, body_center, reaction, False)
         ax[i] = accx + gx
         ay[i] = accy + gy
 

@@ -81,6 +81,9 @@ class Simulation:
         if checkpoint_path is None:
             if case.sph.packing_iterations:
                 self.pack_start(geo.surface_height)
+            if self.evaluation.one_pass:
+                # the accelerations' viscous stress takes the strain rate an evaluation before left: the start's own
+                self.evaluation.evaluate(self.particles, self.domain)
             # a checkpoint holds the accelerations that drive the next step's first kick; a fresh state has none yet
             self.evaluate()
 

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-PHASES = ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exchange", "migration", "rebalance",
-          "sort by cell", "integration", "pressure", "reductions")
+PHASES = ("neighbour search", "pass 1", "pass 2", "pass 1 and 2", "ghosts", "halo", "strain exchange", "migration",
+          "rebalance", "sort by cell", "integration", "pressure", "reductions")
 
 
 def dam_break_case(n_water, h_over_dx, strain_halo="exchange", overrides=()):
@@ -48,7 +48,9 @@ def dam_break_raw(n_water, h_over_dx, strain_halo="exchange", overrides=()):
         "case": {"name": "benchmark"},
         "geometry": {"type": "tank", "length": 4 * length, "wall_height": 2 * height, "water_length": length,
                      "water_height": height},
-        "sph": {"spacing": spacing, "h_over_dx": h_over_dx},
+        # the wide halo serves the strain rate of the evaluation's first walk over the pairs
+        "sph": {"spacing": spacing, "h_over_dx": h_over_dx,
+                **({"viscous_strain": "current"} if strain_halo == "wide" else {})},
         "time": {"end_time": 10.0},
         "parallel": {"rebalance_interval": 50, "strain_halo": strain_halo},
         "output": {"progress": False},

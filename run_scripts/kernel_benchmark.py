@@ -1,5 +1,6 @@
-"""Paired timing of the force kernels on one state, against another checkout: pass 1, pass 2 and the build of the
-candidates' table, each called alone on 1 rank with 1 Numba thread.
+"""Paired timing of the force kernels on one state, against another checkout: pass 1, pass 2, the one walk that
+replaces them ([sph] viscous_strain = "previous") and the build of the candidates' table, each called alone on 1 rank
+with 1 Numba thread.
 
 On these shared 2-vCPU machines a kernel's time drifts by half within a minute, so two blocks of calls timed one
 after the other can mislead by 20 % either way. Here each round calls every kernel once in this checkout and once
@@ -66,11 +67,14 @@ def kernels_of(sim):
     evaluation, P = sim.evaluation, sim.particles
     rows = np.arange(P.n_owned)
     # a checkout before session 21 hands the passes a neighbour table that pass 1 lists
-    table = tuple(evaluation.scratch.arrays[name] for name in ("listed", "n_listed") if name in evaluation.scratch.arrays)
+    scratch = evaluation.scratch.arrays
+    table = tuple(scratch[name] for name in ("listed", "n_listed") if name in scratch)
     kernels = {"pass 1": lambda: evaluation.pass_one(P, rows, *table),
                "candidates' table": lambda: evaluation.build_list(P)}
     if hasattr(evaluation, "pass_two"):
         kernels["pass 2"] = lambda: evaluation.pass_two(P, *table)
+    if hasattr(evaluation, "both_passes"):
+        kernels["pass 1 and 2"] = lambda: evaluation.both_passes(P)
     return kernels
 
 

@@ -29,8 +29,8 @@ def test_the_benchmark_reports_rates_pairs_neighbours_memory_and_every_phase_on_
         # h = 1.3 dx holds about 20 neighbours within 2h in the bulk; a 5 000-particle block has much surface
         assert 12.0 < float(neighbours) < 21.0
         assert float(speedup) > 0
-    for phase in ("neighbour search", "pass 1", "pass 2", "ghosts", "halo", "strain exchange", "migration",
-                  "integration", "reductions"):
+    # the paper's scheme walks the pairs once (viscous_strain = "previous"): no strain rate travels in between
+    for phase in ("neighbour search", "pass 1 and 2", "ghosts", "halo", "migration", "integration", "reductions"):
         assert len(re.findall(rf"per step: .*\b{phase} [\d.]+ ms", out)) == 2, phase
     assert out.count("first evaluation (JIT compile or cache load)") == 2
     # the default skin's list, built at least at each reordering by cell (every 10 steps)
@@ -59,13 +59,17 @@ def test_the_case_mode_times_a_case_files_whole_loop_on_two_ranks_and_extrapolat
     # the median of two is their mean; 0.4 s less the warm-up at that cost (both figures printed rounded)
     mean = (int(per_second[2]) + int(per_second[3])) / 2
     assert minutes == pytest.approx(mean * (0.4 - t_start) / 60, rel=0.02, abs=0.06)
-    for phase in ("pass 1", "pass 2", "ghosts", "halo", "integration"):
+    for phase in ("pass 1 and 2", "ghosts", "halo", "integration"):
         assert re.search(rf"per step: .*\b{phase} [\d.]+ ms", out), phase
     built = re.search(r"neighbour list within a skin of 0.2 dx: built (\d+) times in (\d+) steps, every ([\d.]+) steps",
                       out)
     # built again at each reordering by cell, every 10 steps, or sooner
     assert built and int(built[2]) == int(header[4]) and int(built[1]) >= int(built[2]) // 10 >= 1, out
     assert set(Path(tempfile.gettempdir()).glob("parsph_case_*")) == before, "the temporary outputs were left behind"
+
+
+# what kernel_benchmark.py times: the two passes, the one walk that replaces them, the candidates' build
+KERNELS = ("pass 1", "candidates' table", "pass 2", "pass 1 and 2")
 
 
 def test_the_kernel_benchmark_times_each_kernel_against_another_checkout_on_the_same_state_in_both_build_orders():
@@ -78,17 +82,17 @@ def test_the_kernel_benchmark_times_each_kernel_against_another_checkout_on_the_
     orders = re.split(r"^\[(this|against) built first\]$", out, flags=re.M)
     assert orders[1::2] == ["this", "against"], out
     for first, section in zip(orders[1::2], orders[2::2]):
-        states = re.findall(r"^(this|against): (\d+) particles at t = ([\d.e-]+) s, (\d+) neighbours listed$", section,
-                            re.M)
+        states = re.findall(r"^(this|against): (\d+) particles at t = ([\d.e-]+) s, (\d+) neighbours within 2h$",
+                            section, re.M)
         # each side ran its own copy of the dam break to the same state, in the order the process names
         assert [s[0] for s in states] == ["this", "against"] and states[0][1:] == states[1][1:], section
         assert int(states[0][3]) > 10 * int(states[0][1])
-        for kernel in ("pass 1", "candidates' table", "pass 2"):
+        for kernel in KERNELS:
             line = re.search(rf"^{kernel}: this ([\d.]+) ms \(median ([\d.]+)\); against ([\d.]+) ms \(median "
                              rf"([\d.]+)\); this / against, median of 3 rounds: ([\d.]+)$", section, re.M)
             assert line, (first, kernel, section)
             assert all(float(value) > 0 for value in line.groups())
-    for kernel in ("pass 1", "candidates' table", "pass 2"):
+    for kernel in KERNELS:
         ratios = [float(re.search(rf"^{kernel}: this .* this / against, median of 3 rounds: ([\d.]+)$", section,
                                   re.M)[1]) for section in orders[2::2]]
         both = re.search(rf"^{kernel}: this / against ([\d.]+) with this built first, ([\d.]+) with the other built "

@@ -227,3 +227,14 @@ def test_the_retired_shifting_surface_is_dropped_without_shifting_and_refused_wi
         tank_case(sph={"spacing": 0.005, "shifting": "fickian", "shifting_surface": 1.5})
     with pytest.raises(CaseError, match="shifting_surface was replaced by shifting_concentration"):
         tank_case(sph={"spacing": 0.005, "scheme": "modern", "shifting_surface": 1.5})  # the modern scheme shifts
+
+
+def test_the_viscous_stress_of_the_previous_evaluation_is_refused_where_this_evaluation_s_strain_is_needed():
+    from helpers import tank_case
+    assert tank_case().sph.viscous_strain == "previous"
+    assert tank_case(sph={"spacing": 0.005, "scheme": "modern"}).sph.viscous_strain == "current"
+    with pytest.raises(CaseError, match="viscous_strain = 'previous' with gradient_correction = 'renormalised'"):
+        tank_case(sph={"spacing": 0.005, "scheme": "modern", "viscous_strain": "previous"})
+    with pytest.raises(CaseError, match="strain_halo = 'wide' with \\[sph\\] viscous_strain = 'previous'"):
+        tank_case(parallel={"strain_halo": "wide"})
+    assert tank_case(sph={"viscous_strain": "current"}, parallel={"strain_halo": "wide"}).parallel.strain_halo == "wide"

@@ -67,9 +67,11 @@ def test_the_neighbour_list_kept_within_a_skin_gives_the_particles_of_the_cells_
     assert np.max(np.abs(scanned["vx"])) > 0.5  # the gate has opened and the water runs under it
 
 
-def test_a_wide_halo_instead_of_the_strain_exchange_gives_the_same_particles(tmp_path, one_and_two):
-    one, _ = one_and_two
-    wide = run_steps(tmp_path, 2, merged(DAM_BREAK, parallel={"strain_halo": "wide"}))
+def test_a_wide_halo_instead_of_the_strain_exchange_gives_the_same_particles(tmp_path):
+    # both need this evaluation's strain rate, from a first walk over the pairs
+    current = merged(DAM_BREAK, sph={"viscous_strain": "current"})
+    one = run_steps(tmp_path, 1, current)
+    wide = run_steps(tmp_path, 2, merged(current, parallel={"strain_halo": "wide"}))
     for name in ("x", "y", "vx", "vy", "rho"):
         assert np.max(np.abs(one[name] - wide[name])) <= 1e-9 * np.max(np.abs(one[name])), name
 

@@ -2,14 +2,14 @@
 continuity equation (5), the strain rate (7), the XSPH sum (13) and the momentum equation (6) + (11) with the
 artificial viscosity (12), each to round-off, with the cells scanned and over a skin's table; and pass 1's sums of
 the modern scheme (density diffusion, particle concentration, the kernel gradient's moment), whose loop is compiled
-apart."""
+apart; and the one walk that gives both passes' results from the strain rate it is handed."""
 import numpy as np
 import pytest
 from helpers import disordered_block, kernel_constants, pass_one_sums
 
 from parsph.formulas import kernel_dwdr, kernel_norm, kernel_w, tait_pressure
-from parsph.interactions import CORRECTION_FULL, CORRECTION_NONE, particle_factors, pass_two
-from parsph.particles import FLUID
+from parsph.interactions import CORRECTION_FULL, CORRECTION_NONE, one_pass, particle_factors, pass_two
+from parsph.particles import FLUID, GHOST, WALL
 
 
 def pairs_within_support(x, y, h):
@@ -136,3 +136,42 @@ def test_pass_one_gives_the_modern_schemes_diffusion_concentration_and_corrected
         assert scale > 0 and np.allclose(out[name], value, rtol=0.0, atol=1e-12 * scale), name
     # the block's inner water has det M near 1 and its rim is cut off: both ends of the blend are in it
     assert np.any(expected["correction_xy"] != 0.0) and np.any(out["correction_xx"] == 1.0)
+
+
+@pytest.mark.parametrize("diffusion", [0.0, 0.3])
+def test_one_pass_gives_both_passes_sums_and_accelerations_with_the_strain_rate_it_is_handed(diffusion):
+    # water, ghosts and virtual particles mixed, over a skin's table: the fused loop, the ghosts' sums and the wall
+    # forces; with density diffusion the loop compiled with the options read at run time
+    x, y, vx, vy, rho, m, h = disordered_block(13)
+    n = len(x)
+    kind = np.random.default_rng(7).choice(np.array([FLUID, GHOST, WALL], np.int8), n, p=[0.8, 0.12, 0.08])
+    body = np.zeros(n, np.int16)
+    constants = kernel_constants(h, shifting=False, diffusion=diffusion, alpha=0.5, beta=0.3, viscosity=1e-3)
+    p = tait_pressure(rho, constants.rho0, constants.b_eos, constants.gamma)
+    two = pass_one_sums(x, y, vx, vy, rho, m, h, diffusion=diffusion, kind=kind, skin=0.001, shifting=False)
+    # a strain rate of another state, as the previous evaluation would have left it
+    previous = {name: 2.0 * two[name] + 1.0 for name in ("sxx", "sxy", "syy")}
+    factors = [np.zeros(n) for _ in range(5)]
+    particle_factors(constants, n, p, rho, previous["sxx"], previous["sxy"], previous["syy"], *factors)
+    centre = np.array([[x.mean(), y.mean()]])
+    expected = {"ax": np.zeros(n), "ay": np.zeros(n), "reaction": np.zeros((n, 1, 3))}
+    pass_two(constants, n, x, y, vx, vy, rho, m, kind, body, two["candidates"], two["n_candidates"], *factors,
+             two["correction_xx"], two["correction_xy"], two["correction_yy"], centre, expected["ax"], expected["ay"],
+             expected["reaction"])
+    out = {name: previous[name].copy() for name in previous}
+    out.update({name: np.zeros(n) for name in ("drho", "xsph_x", "xsph_y", "grad_c_x", "grad_c_y", "concentration",
+                                               "density_along_shift", "correction_xx", "correction_xy",
+                                               "correction_yy", "ax", "ay")})
+    out["reaction"], out["n_neigh"] = np.zeros((n, 1, 3)), np.zeros(n, np.int32)
+    one_pass(constants, n, x, y, vx, vy, rho, m, m / rho, kind, body, two["candidates"], two["n_candidates"],
+             *factors, out["drho"], out["sxx"], out["sxy"], out["syy"], out["xsph_x"], out["xsph_y"], out["grad_c_x"],
+             out["grad_c_y"], out["concentration"], out["density_along_shift"], out["correction_xx"],
+             out["correction_xy"], out["correction_yy"], out["n_neigh"], rho, centre, out["ax"], out["ay"],
+             out["reaction"])
+    water = kind == FLUID
+    assert np.count_nonzero(expected["reaction"]) > 50  # ghosts and virtual particles pushed on the wall body
+    for name, reference in (("drho", two), ("sxx", two), ("sxy", two), ("syy", two), ("xsph_x", two),
+                            ("n_neigh", two), ("ax", expected), ("ay", expected), ("reaction", expected)):
+        scale = np.abs(reference[name][water]).max()
+        assert scale > 0.0, name
+        assert np.allclose(out[name][water], reference[name][water], rtol=0.0, atol=1e-12 * scale), name
