@@ -32,31 +32,67 @@ import numba
 from .particles import FLUID, WALL
 
 
+@numba.njit(inline="always", fastmath=True, cache=True)
+def kicked(i, kind, vx, vy, rho, ax, ay, drho, half_dt):
+    """Row i's (vx, vy, rho) after a kick of half_dt: water by its rates; a wall row keeps its prescribed values."""
+    if kind[i] == FLUID:
+        return vx[i] + half_dt * ax[i], vy[i] + half_dt * ay[i], rho[i] + half_dt * drho[i]
+    return vx[i], vy[i], rho[i]
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def move(i, kind, x, y, vxi, vyi, xsph_x, xsph_y, eps, dt):
+    """Row i moved over dt: water with v + eps xsph (Monaghan's XSPH; eps = 0 for the velocity smoothing), a wall
+    particle with its own velocity, a ghost not at all."""
+    if kind[i] == FLUID:
+        x[i] += dt * (vxi + eps * xsph_x[i])
+        y[i] += dt * (vyi + eps * xsph_y[i])
+    elif kind[i] == WALL:
+        x[i] += dt * vxi
+        y[i] += dt * vyi
+
+
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def kick(n, kind, vx, vy, rho, ax, ay, drho, half_dt, vx_out, vy_out, rho_out):
     """v_out = v + half_dt a, rho_out = rho + half_dt drho for water; wall rows keep their prescribed values."""
     for i in numba.prange(n):
-        if kind[i] == FLUID:
-            vx_out[i] = vx[i] + half_dt * ax[i]
-            vy_out[i] = vy[i] + half_dt * ay[i]
-            rho_out[i] = rho[i] + half_dt * drho[i]
-        else:
-            vx_out[i] = vx[i]
-            vy_out[i] = vy[i]
-            rho_out[i] = rho[i]
+        vx_out[i], vy_out[i], rho_out[i] = kicked(i, kind, vx, vy, rho, ax, ay, drho, half_dt)
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def drift(n, kind, x, y, vx, vy, xsph_x, xsph_y, eps, dt):
-    """Water moves with v + eps xsph (Monaghan's XSPH; eps = 0 for the velocity smoothing); walls with their own
-    velocity."""
+    """The rows moved over dt with the velocities vx, vy (see move)."""
     for i in numba.prange(n):
+        move(i, kind, x, y, vx[i], vy[i], xsph_x, xsph_y, eps, dt)
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def kick_drift_predict(n, kind, x, y, vx, vy, rho, ax, ay, drho, xsph_x, xsph_y, eps, dt, vx_half, vy_half,
+                       rho_half):
+    """A step's first kick (into the _half arrays), drift and prediction (v, rho <- the half step's plus another
+    half kick) in one loop over the rows, for a step without shifting between the drift and the prediction: one pass
+    over the arrays where three took 0.5 ms of condition I's step."""
+    half_dt = 0.5 * dt
+    for i in numba.prange(n):
+        vxi, vyi, rhoi = kicked(i, kind, vx, vy, rho, ax, ay, drho, half_dt)
+        vx_half[i] = vxi
+        vy_half[i] = vyi
+        rho_half[i] = rhoi
+        move(i, kind, x, y, vxi, vyi, xsph_x, xsph_y, eps, dt)
+        vx[i], vy[i], rho[i] = kicked(i, kind, vx_half, vy_half, rho_half, ax, ay, drho, half_dt)
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def kick_and_smooth(n, kind, vx_half, vy_half, rho_half, ax, ay, drho, half_dt, vx, vy, rho, xsph_x, xsph_y, eps):
+    """A step's last kick, v, rho <- the half step's plus half_dt times the new rates, then for water the paper's
+    XSPH (13) as a velocity smoothing, v <- v + eps xsph (eps = 0: none)."""
+    for i in numba.prange(n):
+        vxi, vyi, rho[i] = kicked(i, kind, vx_half, vy_half, rho_half, ax, ay, drho, half_dt)
         if kind[i] == FLUID:
-            x[i] += dt * (vx[i] + eps * xsph_x[i])
-            y[i] += dt * (vy[i] + eps * xsph_y[i])
-        elif kind[i] == WALL:
-            x[i] += dt * vx[i]
-            y[i] += dt * vy[i]
+            vxi += eps * xsph_x[i]
+            vyi += eps * xsph_y[i]
+        vx[i] = vxi
+        vy[i] = vyi
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -102,12 +138,3 @@ def shift(n, kind, x, y, vx, vy, rho, grad_c_x, grad_c_y, concentration, density
             x[i] += scale * sx
             y[i] += scale * sy
             rho[i] += scale * d * density_along_shift[i]
-
-
-@numba.njit(parallel=True, fastmath=True, cache=True)
-def smooth_velocity(n, kind, vx, vy, xsph_x, xsph_y, eps):
-    """v <- v + eps xsph for water, the paper's XSPH (13) as a velocity smoothing."""
-    for i in numba.prange(n):
-        if kind[i] == FLUID:
-            vx[i] += eps * xsph_x[i]
-            vy[i] += eps * xsph_y[i]

@@ -175,9 +175,11 @@ def list_candidates(n_rows, x, y, kind, target_kind, wall_kind, reach, wall_reac
     particle of another kind).
 
     The two parts let the force passes walk a row's water in a loop that asks no kind and stores nothing, which
-    the compiler makes four pairs wide. The last slot takes the write of every particle scanned that is not a
-    candidate, so the listing has no branch; when n_table[i, 0] + n_table[i, 1] reaches the row's length the
-    rows overlap, and the caller widens the table and lists again."""
+    the compiler makes four pairs wide. The scan writes every candidate in the cells' order, the last slot taking
+    the write of every particle scanned that is not one (no branch); a row that holds ghosts or virtual particles,
+    a row near a wall, is then parted (listing each kind at an end of its own as it scans took the build 1.44 times
+    as long on condition I's tank). When n_table[i, 0] + n_table[i, 1] reaches the row's length the caller widens
+    the table and lists again."""
     reach2 = reach * reach
     wall_reach2 = wall_reach * wall_reach
     last = table.shape[1] - 1
@@ -186,7 +188,8 @@ def list_candidates(n_rows, x, y, kind, target_kind, wall_kind, reach, wall_reac
         n_table[i, 1] = 0
         if kind[i] != target_kind:
             continue
-        front = back = 0
+        n = 0
+        others = 0
         first_row, end_row, first_col, last_col = stencil(cell_of[i], ncx, ncy, span)
         for row in range(first_row, end_row):
             start, end = row_range(row, first_col, last_col, ncx, cell_start)
@@ -194,15 +197,33 @@ def list_candidates(n_rows, x, y, kind, target_kind, wall_kind, reach, wall_reac
                 j = order[k]
                 dx = x[i] - x[j]
                 dy = y[i] - y[j]
-                r2 = dx * dx + dy * dy
-                same = kind[j] == target_kind
-                near = (r2 < (wall_reach2 if kind[j] == wall_kind else reach2)) & (j != i)
-                slot = min(front, last) if same else max(last - 1 - back, 0)
-                table[i, ROW_INDEX(slot if near else last)] = j
-                front += near & same
-                back += near & (not same)
-        n_table[i, 0] = front
-        n_table[i, 1] = back
+                near = (dx * dx + dy * dy < (wall_reach2 if kind[j] == wall_kind else reach2)) & (j != i)
+                table[i, ROW_INDEX(min(n, last))] = j
+                n += near
+                others += near & (kind[j] != target_kind)
+        if others > 0 and n <= last:
+            part_row(table, i, n, others, kind, target_kind)
+        n_table[i, 0] = n - others
+        n_table[i, 1] = others
+
+
+@numba.njit(inline="always", cache=True)
+def part_row(table, i, n, others, kind, target_kind):
+    """Row i's n candidates parted in place: those of `target_kind` kept in order at the front, the `others` of
+    other kinds moved to the back, before the last slot, the first of them last."""
+    last = table.shape[1] - 1
+    # the back's slots lie past the candidates unless the row is nearly full; then the others wait in a copy
+    stash = table[i, :n].copy() if last - others < n else table[i, :0]
+    front = 0
+    back = 0
+    for k in range(n):
+        j = stash[k] if len(stash) else table[i, k]
+        if kind[j] == target_kind:
+            table[i, front] = j
+            front += 1
+        else:
+            table[i, last - 1 - back] = j
+            back += 1
 
 
 @numba.njit(cache=True)

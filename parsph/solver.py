@@ -12,7 +12,7 @@ from .domain import Domain
 from .evaluation import ForceEvaluation, PhaseTimers, Scratch
 from .formulas import SUPPORT, sound_speed, tait_coefficient, tait_pressure
 from .health import BlowUp, blow_up_message, water_extremes
-from .integrator import drift, kick, shift, smooth_velocity
+from .integrator import drift, kick, kick_and_smooth, kick_drift_predict, shift
 from .ownership import Redistribution, initial_state
 from .probes import Probes
 from .walls import Walls
@@ -145,23 +145,26 @@ class Simulation:
         smoothing = s.xsph == "velocity"
         eps = self.case.xsph_eps_applied(dt)
         phase = self.timers.phase
+        moving_eps = 0.0 if smoothing else eps
         with phase("integration"):
-            kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
-            drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, 0.0 if smoothing else eps, dt)
             if s.shifting == "fickian":
+                kick(n, P.kind, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, 0.5 * dt, vx_half, vy_half, rho_half)
+                drift(n, P.kind, P.x, P.y, vx_half, vy_half, P.xsph_x, P.xsph_y, moving_eps, dt)
                 scale = self.case.shifting_coefficient * self.h * dt
                 if s.shifting_speed == "sound_speed":
                     self.shift_water(vx_half, vy_half, rho_half, scale * self.case.sound_speed, 0.0)
                 else:
                     self.shift_water(vx_half, vy_half, rho_half, 0.0, scale)
-            kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
+                kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
+            else:
+                kick_drift_predict(n, P.kind, P.x, P.y, P.vx, P.vy, P.rho, P.ax, P.ay, P.drho, P.xsph_x, P.xsph_y,
+                                   moving_eps, dt, vx_half, vy_half, rho_half)
         self.counters.time += dt
         self.walls.move_to(self.time)
         self.evaluate()
         with phase("integration"):
-            kick(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho)
-            if smoothing:
-                smooth_velocity(n, P.kind, P.vx, P.vy, P.xsph_x, P.xsph_y, eps)
+            kick_and_smooth(n, P.kind, vx_half, vy_half, rho_half, P.ax, P.ay, P.drho, 0.5 * dt, P.vx, P.vy, P.rho,
+                            P.xsph_x, P.xsph_y, eps if smoothing else 0.0)
         self.xsph_eps_range = (min(self.xsph_eps_range[0], eps), max(self.xsph_eps_range[1], eps))
         self.counters.step += 1
         with phase("reductions"):

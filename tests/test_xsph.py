@@ -6,9 +6,16 @@ import pytest
 from helpers import TANK, disordered_block, merged, pass_one_sums, tank_case
 
 from parsph.config import CaseError, validate
-from parsph.integrator import smooth_velocity
+from parsph.integrator import kick_and_smooth
 from parsph.particles import FLUID
 from parsph.solver import Simulation
+
+
+def smooth_velocity(vx, vy, sx, sy, eps):
+    """The velocity smoothing alone, in place: the step's last kick (integrator.kick_and_smooth) with no forces."""
+    n, zero = len(vx), np.zeros(len(vx))
+    kick_and_smooth(n, np.full(n, FLUID, np.int8), vx.copy(), vy.copy(), np.ones(n), zero, zero, zero, 0.5e-5, vx, vy,
+                    np.ones(n), sx, sy, eps)
 
 
 def xsph_sums(x, y, vx, vy, rho, m, h):
@@ -22,7 +29,7 @@ def test_velocity_smoothing_conserves_momentum_among_water(seed):
     x, y, vx, vy, rho, m, h = disordered_block(seed)
     sx, sy = xsph_sums(x, y, vx, vy, rho, m, h)
     before = np.array([np.sum(m * vx), np.sum(m * vy)])
-    smooth_velocity(len(x), np.full(len(x), FLUID, np.int8), vx, vy, sx, sy, 0.010)
+    smooth_velocity(vx, vy, sx, sy, 0.010)
     after = np.array([np.sum(m * vx), np.sum(m * vy)])
     # the change in momentum is a sum of antisymmetric pair terms: round-off of the sum of |m v| only
     scale = np.sum(m * np.hypot(vx, vy))
@@ -37,7 +44,7 @@ def test_velocity_smoothing_never_raises_the_kinetic_energy(eps, h_over_dx):
         x, y, vx, vy, rho, m, h = disordered_block(seed, h_over_dx=h_over_dx)
         sx, sy = xsph_sums(x, y, vx, vy, rho, m, h)
         energy_before = 0.5 * np.sum(m * (vx * vx + vy * vy))
-        smooth_velocity(len(x), np.full(len(x), FLUID, np.int8), vx, vy, sx, sy, eps)
+        smooth_velocity(vx, vy, sx, sy, eps)
         energy_after = 0.5 * np.sum(m * (vx * vx + vy * vy))
         # to first order the loss is eps/2 sum_ij m_i m_j W_ij / rho_ij |v_j - v_i|^2: about eps of the energy
         # of a white-noise field
