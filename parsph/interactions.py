@@ -475,9 +475,10 @@ def one_pass(constants, n_targets, x, y, vx, vy, rho, m, volume, kind, body, can
     The viscous stress tau_* comes from the strain rate the previous evaluation left (particle_factors of the sxx,
     sxy, syy this one then overwrites for its rows), so that nothing of this evaluation's first sums is needed by a
     neighbour's momentum: each neighbour's fields are read once for both, and no strain rate travels between the
-    ranks in the middle of the evaluation (condition I's tank: 0.53-0.6 of the two passes' time; docs/performance.md,
-    session 21). The stress is that of the neighbours' velocities one step earlier, a first-order lag in a term
-    about 1e-4 of the pressure gradient's at the paper's conditions (README, Schemes).
+    ranks in the middle of the evaluation (a prototype took 0.56-0.60 of the two passes' time on condition I's tank
+    and 0.53 on the dam break; docs/performance.md, session 21). The stress is that of the velocities one step
+    earlier, a first-order lag in a term that was at most 1.4e-5 of the largest acceleration in the coarse girder
+    case's impact (README, The method).
     """
     h = constants.h
     gx = constants.gx
