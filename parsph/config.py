@@ -131,14 +131,15 @@ SCHEMA = {
             non_negative=True),
         Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 values, none below the one before; two equal "
             "values leave a rank empty) instead of balanced ones", ascending=True),
-        Key("strain_halo", str, "exchange", "", "how pass 2 gets the halo's strain-rate tensors: 'exchange' (a "
-            "second halo exchange after pass 1) or 'wide' (a halo of 4h computed through pass 1 by each rank)",
+        Key("strain_halo", str, "exchange", "", "with [sph] viscous_strain = 'current', how pass 2 gets the halo's "
+            "strain-rate tensors: 'exchange' (a second halo exchange after pass 1) or 'wide' (a halo of 4h computed "
+            "through pass 1 by each rank)",
             choices=("exchange", "wide")),
         Key("neighbour_skin", float, 0.2, "dx", "keep each particle's candidate neighbours (within the kernel's "
             "reach plus this skin) over the steps until some particle has moved half the skin, with the halo and "
-            "ghost rows held between the rebuilds: the same pairs, summed in another order; 0: scan the cells every "
-            "step. 0.2 stays below a square lattice's next shell at h = dx (sqrt 5 dx against 2 dx) (README, "
-            "Performance)", non_negative=True),
+            "ghost rows held between the rebuilds: the same pairs, summed in another order; 0: list the neighbours "
+            "afresh every step. 0.2 stays below a square lattice's next shell at h = dx (sqrt 5 dx against 2 dx) "
+            "(README, Performance)", non_negative=True),
         Key("check_interval", int, 0, "steps", "debug: check the global particle count and id checksum every "
             "this many steps; 0: never", non_negative=True),
     ),
