@@ -110,7 +110,7 @@ def pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, r
 def water_sums(sums, i, candidates, n_water, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume, rho_diffused,
                h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, renormalise):
     """pair_sums over the n_water water candidates of row i, with how many of them lie within the kernel's reach
-    written to n_neigh[i] (returned beside the sums, Numba 0.68's parfor analysis rejects the nested tuple). Those
+    written to n_neigh[i] (not returned beside the sums: Numba 0.68's parfor analysis rejects the nested tuple). Those
     beyond it add exact zeros: summing them costs less than listing the neighbours apart (pass 1 and pass 2
     together took 0.71-0.83 of their time with a list: docs/performance.md, session 21)."""
     count = 0
