@@ -212,12 +212,12 @@ def part_row(table, i, n, others, kind, target_kind):
     """Row i's n candidates parted in place: those of `target_kind` kept in order at the front, the `others` of
     other kinds moved to the back, before the last slot, the first of them last."""
     last = table.shape[1] - 1
-    # the back's slots lie past the candidates unless the row is nearly full; then the others wait in a copy
-    stash = table[i, :n].copy() if last - others < n else table[i, :0]
+    # the back's slots lie past the candidates unless the row is nearly full; then they are read from a copy
+    source = table[i, :n].copy() if last - others < n else table[i, :n]
     front = 0
     back = 0
     for k in range(n):
-        j = stash[k] if len(stash) else table[i, k]
+        j = source[k]
         if kind[j] == target_kind:
             table[i, front] = j
             front += 1
