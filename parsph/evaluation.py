@@ -10,6 +10,7 @@ import numpy as np
 
 from .formulas import SUPPORT, tait_density, tait_pressure
 from .interactions import KernelConstants, one_pass, particle_factors, pass_one, pass_two
+from .memory import staggered_zeros
 from .neighbours import ROW_INDEX, CellGrid, largest_displacement, list_candidates
 from .particles import CORRECTION_FIELDS, FLUID, GHOST, HALO_FIELDS, STRAIN_FIELDS, WALL
 from .walls import assign_ghosts, copy_from_parents, count_ghosts, mirror_tensor, place_ghosts
@@ -62,7 +63,7 @@ class Scratch:
         """An array of at least n rows (a quarter more when it must grow)."""
         array = self.arrays.get(name)
         if array is None or array.shape[0] < n:
-            array = np.zeros((max(n, 16) * 5 // 4,) + shape, dtype)
+            array = staggered_zeros((max(n, 16) * 5 // 4,) + shape, dtype)
             self.arrays[name] = array
         return array
 

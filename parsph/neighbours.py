@@ -2,6 +2,8 @@
 import numba
 import numpy as np
 
+from .memory import staggered_zeros
+
 # the type of every table of row numbers and positions the kernels read neighbours through (the cells' starts and
 # order, the candidates, the ghosts' parents): Numba tests each signed index for a negative value,
 # which it wraps, at every array access, and an unsigned one it does not (docs/performance.md, session 20)
@@ -39,8 +41,8 @@ class CellGrid:
         otherwise stretch every rank's grid over the tank, mostly empty cells.
         """
         if len(self.order) < n:
-            self.order = np.zeros(int(1.25 * n) + 16, ROW_INDEX)
-            self.cell_of = np.zeros(len(self.order), np.int64)
+            self.order = staggered_zeros(int(1.25 * n) + 16, ROW_INDEX)
+            self.cell_of = staggered_zeros(len(self.order), np.int64)
         if kind is None:
             kind = np.zeros(n, np.int8)
         x_lo, x_hi, y_lo, y_hi = occupied_box(x, y, n, kind, passive, self.reach, *self.limits)
@@ -48,7 +50,7 @@ class CellGrid:
         self.ncx = int((x_hi - x_lo) / self.cell) + 1
         self.ncy = int((y_hi - y_lo) / self.cell) + 1
         if len(self.cell_start) < self.ncx * self.ncy + 1:
-            self.cell_start = np.zeros(int(1.25 * self.ncx * self.ncy) + 16, ROW_INDEX)
+            self.cell_start = staggered_zeros(int(1.25 * self.ncx * self.ncy) + 16, ROW_INDEX)
         counting_sort(x, y, n, kind, passive, self.x_min, self.y_min, self.cell, self.ncx, self.ncy,
                       self.cell_of, self.cell_start, self.order)
 

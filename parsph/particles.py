@@ -6,6 +6,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .memory import staggered_zeros
+
 FLUID = 0
 WALL = 1
 GHOST = 2
@@ -88,7 +90,7 @@ class ParticleSet:
 
     def __init__(self, capacity=0):
         self.capacity = max(int(capacity), 16)
-        self.arrays = {name: np.zeros(self.capacity, field.dtype) for name, field in FIELDS.items()}
+        self.arrays = {name: staggered_zeros(self.capacity, field.dtype) for name, field in FIELDS.items()}
         # each field is also a plain attribute (P.x), kept pointing at the same array as self.arrays: the
         # step reads about a hundred of them, and a __getattr__ lookup cost a tenth of its fixed overhead
         self.__dict__.update(self.arrays)
@@ -118,7 +120,7 @@ class ParticleSet:
             return
         new_capacity = max(n, int(1.5 * self.capacity))
         for name, old in self.arrays.items():
-            grown = np.zeros(new_capacity, old.dtype)
+            grown = staggered_zeros(new_capacity, old.dtype)
             grown[: self.capacity] = old
             self.arrays[name] = grown
         self.__dict__.update(self.arrays)
@@ -165,7 +167,7 @@ class ParticleSet:
         for array in self.arrays.values():
             buffer = scratch.get(array.dtype)
             if buffer is None or buffer.shape[0] < n:
-                buffer = scratch[array.dtype] = np.empty(max(n, 16) * 5 // 4, array.dtype)
+                buffer = scratch[array.dtype] = staggered_zeros(max(n, 16) * 5 // 4, array.dtype)
             gather(array, order, n, buffer)
             array[:n] = buffer[:n]
         self.layout += 1
