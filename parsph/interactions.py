@@ -437,8 +437,8 @@ def water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy,
     With `gamma_seven` (Tait's gamma = 7, the paper's) a water neighbour's p / rho^2 and sound speed are worked out
     from its density (formulas.tait_seven) instead of read from particle_factors' arrays: the walk gathers each
     neighbour's fields from a dozen arrays, and two gathers fewer for a few multiplications and a division took
-    0.85 of the walk's time on condition I (docs/performance.md, session 22). A water particle's pressure is
-    always Tait's of its density (equation_of_state), so the values are the arrays' to round-off."""
+    0.85 of the walk's time on condition I on one core (docs/performance.md, session 22). A water particle's
+    pressure is always Tait's of its density (equation_of_state), so the values are the arrays' to round-off."""
     h = constants.h
     rho0 = constants.rho0
     b_eos = constants.b_eos
