@@ -67,16 +67,6 @@ def sound_speed(p, rho, b, gamma):
 
 
 @inline
-def tait_seven(rho, rho0, b, c0):
-    """p / rho^2 and the sound speed c at density rho by Tait's equation at gamma = 7 (the paper's), from the density
-    alone: p = B (r^7 - 1) and c = c0 r^3 with r = rho / rho0 and c0 = sqrt(7 B / rho0), which is
-    sound_speed's sqrt(7 (p + B) / rho) without its square root."""
-    ratio = rho / rho0
-    cube = ratio * ratio * ratio
-    return b * (cube * cube * ratio - 1.0) / (rho * rho), c0 * cube
-
-
-@inline
 def reciprocals(a, b, c):
     """1/a, 1/b and 1/c from one division. A division costs a pair loop more than the multiplications that replace
     it: pass 1 took 0.83-0.88 of its time with one division a pair instead of two, pass 2 0.95 with one instead of

@@ -8,7 +8,7 @@ import numba
 import numpy as np
 
 from .formulas import (DIMENSION, SUPPORT, artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, reciprocals,
-                       sound_speed, tait_seven, viscosity_distance2, wall_repulsion)
+                       sound_speed, viscosity_distance2, wall_repulsion)
 from .neighbours import row_range, stencil
 from .particles import FLUID, WALL
 
@@ -260,13 +260,12 @@ def particle_factors(constants, n, p, rho, sxx, sxy, syy, c_sound, p_over_rho2, 
 
 
 @numba.njit(inline="always", fastmath=True, cache=True)
-def pair_force(i, j, dx, dy, r2, vx, vy, rho, m, sound_i, sound_j, p_rho2_i, p_rho2_j, tau_xx, tau_xy, tau_yy, lxx,
-               lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm, r_tiny, alpha, beta, renormalise):
+def pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, lxx, lxy, lyy,
+               correction_xx, correction_xy, correction_yy, h, norm, r_tiny, alpha, beta, renormalise):
     """The acceleration of water particle i from water or ghost neighbour j at offset (dx, dy) = x_i - x_j: pressure,
     artificial viscosity and viscous stress, with the gradient correction L_i = (lxx, lxy, lyy) when renormalising
-    (see pass_two). The two ends' sound speeds and p / rho^2 come as values, read from particle_factors' arrays or
-    worked out from the density (water_sums_and_forces). A neighbour at i's very place (a ghost of a particle on its
-    wall line) adds nothing, and so does one beyond the kernel's reach."""
+    (see pass_two). A neighbour at i's very place (a ghost of a particle on its wall line) adds nothing, and so
+    does one beyond the kernel's reach."""
     r = max(math.sqrt(r2), r_tiny)
     distance2 = viscosity_distance2(r2, h)
     rho_mean = 0.5 * (rho[i] + rho[j])
@@ -274,7 +273,7 @@ def pair_force(i, j, dx, dy, r2, vx, vy, rho, m, sound_i, sound_j, p_rho2_i, p_r
     f = kernel_dwdr(r, h, norm) * inverse_r
     dvx = vx[i] - vx[j]
     dvy = vy[i] - vy[j]
-    visc = artificial_viscosity(dvx * dx + dvy * dy, inverse_distance2, h, 0.5 * (sound_i + sound_j),
+    visc = artificial_viscosity(dvx * dx + dvy * dy, inverse_distance2, h, 0.5 * (c_sound[i] + c_sound[j]),
                                 inverse_rho_mean, alpha, beta)
     if renormalise:
         # the gradient corrected at either end; each end's pressure takes the other end's
@@ -284,12 +283,12 @@ def pair_force(i, j, dx, dy, r2, vx, vy, rho, m, sound_i, sound_j, p_rho2_i, p_r
         jy = f * (correction_xy[j] * dx + correction_yy[j] * dy)
         wx = 0.5 * (ix + jx)
         wy = 0.5 * (iy + jy)
-        push_x = p_rho2_i * jx + p_rho2_j * ix + visc * wx
-        push_y = p_rho2_i * jy + p_rho2_j * iy + visc * wy
+        push_x = p_over_rho2[i] * jx + p_over_rho2[j] * ix + visc * wx
+        push_y = p_over_rho2[i] * jy + p_over_rho2[j] * iy + visc * wy
     else:
         wx = f * dx
         wy = f * dy
-        scalar = p_rho2_i + p_rho2_j + visc
+        scalar = p_over_rho2[i] + p_over_rho2[j] + visc
         push_x = scalar * wx
         push_y = scalar * wy
     txx = tau_xx[i] + tau_xx[j]
@@ -309,9 +308,9 @@ def water_forces(i, candidates, n_water, x, y, vx, vy, rho, m, c_sound, p_over_r
         j = candidates[i, k]
         dx = x[i] - x[j]
         dy = y[i] - y[j]
-        fx, fy = pair_force(i, j, dx, dy, dx * dx + dy * dy, vx, vy, rho, m, c_sound[i], c_sound[j], p_over_rho2[i],
-                            p_over_rho2[j], tau_xx, tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy,
-                            correction_yy, h, norm, r_tiny, alpha, beta, renormalise)
+        fx, fy = pair_force(i, j, dx, dy, dx * dx + dy * dy, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx,
+                            tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm,
+                            r_tiny, alpha, beta, renormalise)
         accx += fx
         accy += fy
     return accx, accy
@@ -357,9 +356,9 @@ def wall_forces(constants, i, candidates, n_other, last, accx, accy, x, y, vx, v
             px = x[j]
             py = y[j]
         else:
-            fx, fy = pair_force(i, j, dx, dy, r2, vx, vy, rho, m, c_sound[i], c_sound[j], p_over_rho2[i],
-                                p_over_rho2[j], tau_xx, tau_xy, tau_yy, lxx, lxy, lyy, correction_xx, correction_xy,
-                                correction_yy, h, norm, r_tiny, constants.alpha, constants.beta, renormalise)
+            fx, fy = pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy,
+                                lxx, lxy, lyy, correction_xx, correction_xy, correction_yy, h, norm, r_tiny,
+                                constants.alpha, constants.beta, renormalise)
             # a ghost: its force on i is reacted by the wall line, midway to the parent's image
             px = 0.5 * (xi + x[j])
             py = 0.5 * (yi + y[j])
@@ -428,21 +427,11 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, candidates,
 
 @numba.njit(inline="always", fastmath=True, cache=True)
 def water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy, rho, m, volume, rho_diffused,
-                          c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay, diffusing, shifting,
-                          gamma_seven):
+                          c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay, diffusing, shifting):
     """water_sums and water_forces (without the gradient correction) in one loop over row i's water candidates,
     which reads each neighbour once: the sums returned, the neighbours within reach in n_neigh[i], the acceleration
-    in (ax[i], ay[i]).
-
-    With `gamma_seven` (Tait's gamma = 7, the paper's) a water neighbour's p / rho^2 and sound speed are worked out
-    from its density (formulas.tait_seven) instead of read from particle_factors' arrays: the walk gathers each
-    neighbour's fields from a dozen arrays, and two gathers fewer for a few multiplications and a division took
-    0.85 of the walk's time on condition I on one core (docs/performance.md, session 22). A water particle's
-    pressure is always Tait's of its density (equation_of_state), so the values are the arrays' to round-off."""
+    in (ax[i], ay[i])."""
     h = constants.h
-    rho0 = constants.rho0
-    b_eos = constants.b_eos
-    sound_zero = math.sqrt(constants.gamma * b_eos / rho0)
     norm = kernel_norm(h, DIMENSION)
     r_tiny = TINY_SEPARATION * h
     reach2 = (SUPPORT * h) ** 2
@@ -463,14 +452,10 @@ def water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy,
         count += r2 < reach2
         sums = pair_sums(sums, j, dx, dy, r2, vxi, vyi, rhoi, fi, vx, vy, rho, m, volume, rho_diffused, h, norm,
                          r_tiny, diffusing, shifting, False)
-        if gamma_seven:
-            p_rho2_j, sound_j = tait_seven(rho[j], rho0, b_eos, sound_zero)
-        else:
-            p_rho2_j, sound_j = p_over_rho2[j], c_sound[j]
         # without the gradient correction pair_force reads no corrections: the stress arrays stand in for them
-        fx, fy = pair_force(i, j, dx, dy, r2, vx, vy, rho, m, c_sound[i], sound_j, p_over_rho2[i], p_rho2_j, tau_xx,
-                            tau_xy, tau_yy, 1.0, 0.0, 1.0, tau_xx, tau_xy, tau_yy, h, norm, r_tiny, constants.alpha,
-                            constants.beta, False)
+        fx, fy = pair_force(i, j, dx, dy, r2, x, y, vx, vy, rho, m, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy,
+                            1.0, 0.0, 1.0, tau_xx, tau_xy, tau_yy, h, norm, r_tiny, constants.alpha, constants.beta,
+                            False)
         accx += fx
         accy += fy
     n_neigh[i] = count
@@ -501,7 +486,6 @@ def one_pass(constants, n_targets, x, y, vx, vy, rho, m, volume, kind, body, can
     diffusion = constants.diffusion
     diffusing = diffusion > 0.0
     shifting = constants.shifting
-    paper_scheme = not (diffusing or shifting) and constants.gamma == 7.0
     norm = kernel_norm(h, DIMENSION)
     reach2 = (SUPPORT * h) ** 2
     r_tiny = TINY_SEPARATION * h
@@ -520,14 +504,14 @@ def one_pass(constants, n_targets, x, y, vx, vy, rho, m, volume, kind, body, can
         own_volume = volume[i] * kernel_w(0.0, h, norm)
         sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, own_volume)
         # the paper's scheme compiled with its options as constants (see pass_one)
-        if paper_scheme:
+        if not (diffusing or shifting):
             sums = water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy, rho, m, volume,
                                          rho_diffused, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay,
-                                         False, False, True)
+                                         False, False)
         else:
             sums = water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy, rho, m, volume,
                                          rho_diffused, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay,
-                                         diffusing, shifting, False)
+                                         diffusing, shifting)
         n_other = n_candidates[i, 1]
         sums = ghost_sums(sums, i, candidates, n_other, last, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
                           kind, rho_diffused, h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, False)

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from parsph.formulas import (artificial_viscosity, kernel_dwdr, kernel_norm, kernel_w, reciprocals, sound_speed,
-                             tait_coefficient, tait_density, tait_pressure, tait_seven, viscosity_distance2,
-                             wall_repulsion)
+                             tait_coefficient, tait_density, tait_pressure, viscosity_distance2, wall_repulsion)
 
 
 @numba.njit
@@ -78,19 +77,6 @@ def test_tait_eos_zero_at_rho0_and_sound_speed_is_ten_times_sqrt_2gh():
     # a gamma that is not whole takes the power itself
     assert tait_pressure(1010.0, rho0, b, 7.5) == pytest.approx(b * (1.01 ** 7.5 - 1), rel=1e-13)
     assert tait_pressure(1010.0, rho0, b, 1.4) == pytest.approx(b * (1.01 ** 1.4 - 1), rel=1e-13)
-
-
-def test_tait_seven_is_the_equation_of_state_and_sound_speed_from_the_density_alone():
-    """The pair walk's p / rho^2 and c at gamma = 7 equal particle_factors' to round-off, from a rarefied to a
-    compressed density (a bore's impact compresses the water by a few per cent)."""
-    rho0, gamma = 1000.0, 7.0
-    b = tait_coefficient(rho0, 9.81, 0.30, gamma)
-    c0 = sound_speed(0.0, rho0, b, gamma)
-    for rho in (960.0, 999.9, 1000.0, 1003.7, 1050.0):
-        p = tait_pressure(rho, rho0, b, gamma)
-        p_rho2, c = tait_seven(rho, rho0, b, c0)
-        assert p_rho2 == pytest.approx(p / rho ** 2, rel=1e-12, abs=1e-15 * b / rho0 ** 2)
-        assert c == pytest.approx(sound_speed(p, rho, b, gamma), rel=1e-13)
 
 
 def test_artificial_viscosity_repels_approaching_pairs_only():
