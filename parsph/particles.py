@@ -167,7 +167,7 @@ class ParticleSet:
         for array in self.arrays.values():
             buffer = scratch.get(array.dtype)
             if buffer is None or buffer.shape[0] < n:
-                buffer = scratch[array.dtype] = staggered_zeros(max(n, 16) * 5 // 4, array.dtype)
+                buffer = scratch[array.dtype] = np.empty(max(n, 16) * 5 // 4, array.dtype)
             gather(array, order, n, buffer)
             array[:n] = buffer[:n]
         self.layout += 1
