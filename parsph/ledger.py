@@ -3,7 +3,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .particles import FLUID, WALL
+from .particles import FLUID, WALL, count_escaped
 
 PER_RANK = {"over_ranks": "sum"}  # a rank's own share: a checkpoint holds the sum over ranks, rank 0 takes it back
 
@@ -29,14 +29,13 @@ class ParticleLedger:
     def remove_escaped(self, particles, box, virtual_limits):
         """Drop the water that left the domain box (lost) and the virtual particles risen above their body's
         limit: the gate leaves the computation row by row as it lifts."""
-        outside = particles.water_outside(box)
-        risen = (particles.owned("kind") == WALL) & (particles.owned("y") > virtual_limits[particles.owned("body")])
-        if np.any(risen):
-            self.forget(particles, risen)
-            outside = outside[~risen]
-        if np.any(outside):
-            self.n_lost += int(np.count_nonzero(outside))
-            self.forget(particles, outside)
+        P = particles
+        n_outside, n_risen = count_escaped(P.n_owned, P.kind, P.x, P.y, P.body, *box, virtual_limits)
+        if n_risen:
+            self.forget(P, (P.owned("kind") == WALL) & (P.owned("y") > virtual_limits[P.owned("body")]))
+        if n_outside:
+            self.n_lost += n_outside
+            self.forget(P, P.water_outside(box))
 
     def forget(self, particles, leaving):
         """Remove the owned rows where `leaving` is true, keeping count for the id checksum."""

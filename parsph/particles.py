@@ -179,6 +179,21 @@ def outside_box(x, y, box):
     return (x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)
 
 
+@numba.njit(cache=True)
+def count_escaped(n, kind, x, y, body, x_min, x_max, y_min, y_max, virtual_limits):
+    """How many of the first n rows are water outside the box and how many are virtual particles above their body's
+    limit, in one pass: most steps remove nothing, and the masks of outside_box took 0.28 ms of condition I's step
+    on each of 2 ranks."""
+    n_outside = 0
+    n_risen = 0
+    for i in range(n):
+        if kind[i] == FLUID:
+            n_outside += (x[i] < x_min) | (x[i] > x_max) | (y[i] < y_min) | (y[i] > y_max)
+        elif kind[i] == WALL:
+            n_risen += y[i] > virtual_limits[body[i]]
+    return n_outside, n_risen
+
+
 @numba.njit(parallel=True, cache=True)
 def gather(source, order, n, target):
     for k in numba.prange(n):

@@ -150,17 +150,15 @@ class Walls:
         active = self.active()
         extent = np.stack([np.zeros(len(self.segments)), self.length], axis=1)
         extent[~active] = (1.0, -1.0)
-        keep, convex_points = [], []
-        for a, b, convex, a_end, b_end in self.corners:
-            pa = end[a] if a_end else start[a]
-            pb = end[b] if b_end else start[b]
-            if active[a] and active[b] and np.all(np.abs(pa - pb) < 1e-9 * max(1.0, float(np.abs(pa).max()))):
-                keep.append((a, b, convex, a_end, b_end))
-                if convex:
-                    convex_points.append(pa)
+        # all corners at once: a loop of NumPy calls on 2-vectors took 0.2 ms of each step with the gate moving
+        a, b, convex, a_end, b_end = self.corners.T
+        pa = np.where(a_end[:, None] == 1, end[a], start[a])
+        pb = np.where(b_end[:, None] == 1, end[b], start[b])
+        tolerance = 1e-9 * np.maximum(1.0, np.abs(pa).max(axis=1, initial=0.0))
+        meet = active[a] & active[b] & np.all(np.abs(pa - pb) < tolerance[:, None], axis=1)
         arrays = (np.ascontiguousarray(start), self.tangent, self.normal, extent, self.velocity, self.body,
-                  np.array(keep, np.int64).reshape(-1, 5))
-        self._kernel_arrays = (key, arrays, np.array(convex_points, float).reshape(-1, 2))
+                  np.ascontiguousarray(self.corners[meet]))
+        self._kernel_arrays = (key, arrays, np.ascontiguousarray(pa[meet & (convex == 1)]))
         return arrays
 
     def convex_corners(self):

@@ -10,6 +10,7 @@ from parsph import checkpoint
 from parsph.checkpoint import RunCounters, attributes, record_from
 from parsph.domain import Domain
 from parsph.ledger import ParticleLedger
+from parsph.particles import FLUID, WALL, ParticleSet
 from parsph.solver import Simulation
 
 
@@ -29,6 +30,23 @@ def test_every_counter_and_ledger_field_round_trips_and_per_rank_shares_go_to_ra
     assert elsewhere.gid_checksum_initial == ledger.gid_checksum_initial
     assert record_from(RunCounters, attrs, first_rank=False).particle_evaluations == 0
     assert record_from(RunCounters, attrs, first_rank=False).wall_seconds == 12.5  # the slowest rank's, on all
+
+
+def test_the_ledger_drops_water_outside_the_box_and_virtual_particles_above_their_limit_and_counts_them():
+    # water inside the box, left of it and above it; virtual particles of body 0 below and above its limit, one of
+    # body 1 (no limit); water inside
+    kind = np.array([FLUID, FLUID, FLUID, WALL, WALL, WALL, FLUID], np.int8)
+    x = np.array([0.5, -0.1, 0.5, 0.2, 0.2, 0.9, 0.99])
+    y = np.array([0.5, 0.5, 1.2, 0.3, 0.45, 5.0, 0.01])
+    body = np.array([0, 0, 0, 0, 0, 1, 0], np.int16)
+    gid = np.arange(10, 17)
+    particles = ParticleSet.of_rows({"x": x, "y": y, "kind": kind, "body": body, "gid": gid})
+    ledger = ParticleLedger.of_initial_set(kind, gid)
+    ledger.remove_escaped(particles, (0.0, 1.0, 0.0, 1.0), np.array([0.4, np.inf]))
+    assert list(particles.owned("gid")) == [10, 13, 15, 16]
+    assert (ledger.n_removed, ledger.n_lost, ledger.removed_gid_sum) == (3, 2, 11.0 + 12.0 + 14.0)
+    ledger.remove_escaped(particles, (0.0, 1.0, 0.0, 1.0), np.array([0.4, np.inf]))
+    assert particles.n_owned == 4 and ledger.n_removed == 3
 
 
 @pytest.mark.parametrize("scheme", ["paper", "modern"])
