@@ -318,7 +318,9 @@ def water_forces(i, candidates, n_water, x, y, vx, vy, rho, m, c_sound, p_over_r
 
 @numba.njit(inline="always", fastmath=True, cache=True)
 def clear_reaction(i, reaction):
-    """Row i's share of the reaction on every wall body, zeroed before its wall forces add to it."""
+    """Row i's share of the reaction on every wall body, zeroed before its wall forces add to it. Only a water row with
+    ghost or virtual candidates has a share: the other rows are left as they were, and whoever sums the shares reads
+    the rows with such candidates (clearing every row wrote 3.6 MB a step on each of condition I's 2 ranks)."""
     for b in range(reaction.shape[1]):
         reaction[i, b, 0] = 0.0
         reaction[i, b, 1] = 0.0
@@ -382,7 +384,8 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, candidates,
     Pressure, artificial viscosity and viscous stress act between water and water or ghost neighbours;
     virtual (WALL) neighbours act only through the repulsive force within r0. `reaction[i, b]` collects
     (Fx, Fy, Mz about body_center[b]) of the force particle i exerts on body b through its ghosts
-    and virtual particles: the negative of their force on i, times m_i, applied on the wall line.
+    and virtual particles: the negative of their force on i, times m_i, applied on the wall line (written for the
+    water rows with ghost or virtual candidates only, see clear_reaction).
     `c_sound`, `p_over_rho2` and `tau_*` come from particle_factors.
 
     With `constants.renormalise`, pass 1's corrections L (a ghost's is its parent's, mirrored) enter the pressure
@@ -402,9 +405,10 @@ def pass_two(constants, n_targets, x, y, vx, vy, rho, m, kind, body, candidates,
     r_tiny = TINY_SEPARATION * h
     last = candidates.shape[1] - 1
     for i in numba.prange(n_targets):
-        clear_reaction(i, reaction)
         if kind[i] != FLUID:
             continue
+        if n_candidates[i, 1] > 0:
+            clear_reaction(i, reaction)
         lxx = correction_xx[i]
         lxy = correction_xy[i]
         lyy = correction_yy[i]
@@ -491,9 +495,11 @@ def one_pass(constants, n_targets, x, y, vx, vy, rho, m, volume, kind, body, can
     r_tiny = TINY_SEPARATION * h
     last = candidates.shape[1] - 1
     for i in numba.prange(n_targets):
-        clear_reaction(i, reaction)
         if kind[i] != FLUID:
             continue
+        n_other = n_candidates[i, 1]
+        if n_other > 0:
+            clear_reaction(i, reaction)
         xi = x[i]
         yi = y[i]
         vxi = vx[i]
@@ -512,7 +518,6 @@ def one_pass(constants, n_targets, x, y, vx, vy, rho, m, volume, kind, body, can
             sums = water_sums_and_forces(constants, sums, i, candidates, n_water, x, y, vx, vy, rho, m, volume,
                                          rho_diffused, c_sound, p_over_rho2, tau_xx, tau_xy, tau_yy, n_neigh, ax, ay,
                                          diffusing, shifting)
-        n_other = n_candidates[i, 1]
         sums = ghost_sums(sums, i, candidates, n_other, last, xi, yi, vxi, vyi, rhoi, fi, x, y, vx, vy, rho, m, volume,
                           kind, rho_diffused, h, norm, r_tiny, reach2, n_neigh, diffusing, shifting, False)
         store_sums(i, sums, rhoi, diffusion, shifting, False, drho, sxx, sxy, syy, xsph_x, xsph_y, grad_c_x,

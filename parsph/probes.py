@@ -36,7 +36,9 @@ class Probes:
     def body_forces(self):
         """(Fx, Fy, Mz) per body in N/m of span, the reaction of the water on each wall body."""
         sim = self.sim
-        total = sim.evaluation.reaction[: sim.particles.n_owned].sum(axis=0)
+        evaluation = sim.evaluation
+        near_a_wall = evaluation.n_candidates[: sim.particles.n_owned, 1] > 0  # the rows written (clear_reaction)
+        total = evaluation.reaction[: sim.particles.n_owned][near_a_wall].sum(axis=0)
         return sim.domain.sum(total.ravel()).reshape(total.shape)
 
     def weight_above(self, heights, width):

@@ -39,6 +39,23 @@ def test_still_water_lift_is_the_buoyancy_of_the_submerged_part(comm, water_heig
     assert abs(fx) < 0.02 * buoyancy
 
 
+def test_the_load_sums_the_rows_next_to_a_wall_alone_whatever_the_other_rows_hold(comm):
+    # the walk writes a row's reaction only when it has ghost or virtual candidates; a row that has moved away from
+    # the walls keeps an old share, which must not count
+    case = tank_case(geometry={"length": 0.3, "wall_height": 0.2, "water_length": 0.3, "water_height": 0.1,
+                               "girder": True, "girder_x": 0.1, "girder_width": 0.1, "girder_depth": 0.03,
+                               "girder_bottom": 0.05}, sph={"spacing": 0.01}, time={"end_time": 0.1})
+    sim = Simulation(case, comm)
+    for _ in range(5):
+        sim.step(sim.next_dt())
+    loads = sim.probes.body_forces()
+    E, n = sim.evaluation, sim.particles.n_owned
+    away = E.n_candidates[:n, 1] == 0
+    assert 0 < np.count_nonzero(away) < n and np.all(np.isfinite(loads)) and np.any(loads != 0.0)
+    E.reaction[:n][away] = np.nan
+    assert np.array_equal(sim.probes.body_forces(), loads)
+
+
 def test_gate_rises_at_its_speed_and_its_particles_leave_above_the_removal_height(comm):
     case = small_flume(sph={"spacing": 0.01}, time={"end_time": 0.12}, parallel={"check_interval": 1})
     sim = Simulation(case, comm)
