@@ -48,11 +48,17 @@ def kernel_dwdr(r, h, norm):
 def tait_pressure(rho, rho0, b, gamma):
     """Tait equation of state p = B ((rho/rho0)^gamma - 1), eq. (9).
 
-    A whole gamma (the paper's 7) is raised by multiplications: pow() took the equation of state 4-5 times as long
-    (1.7-2.7 against 0.35-0.65 ms for condition I's particles on one core).
+    A whole gamma is raised by multiplications: pow() took the equation of state 4-5 times as long (1.7-2.7 against
+    0.35-0.65 ms for condition I's particles on one core). The paper's 7 is written out, in the order of the
+    squarings that a whole power takes: the loop of those squarings kept the compiler from working four particles
+    at once (134 against 52 us for 50 000 particles).
     """
     ratio = rho / rho0
-    power = ratio ** int(gamma) if gamma == math.floor(gamma) else ratio ** gamma
+    if gamma == 7.0:
+        square = ratio * ratio
+        power = (ratio * square) * (square * square)
+    else:
+        power = ratio ** int(gamma) if gamma == math.floor(gamma) else ratio ** gamma
     return b * (power - 1.0)
 
 
