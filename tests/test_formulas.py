@@ -74,7 +74,8 @@ def test_tait_eos_zero_at_rho0_and_sound_speed_is_ten_times_sqrt_2gh():
     assert tait_density(p, rho0, b, gamma) == pytest.approx(1010.0)
     dp_drho = (tait_pressure(1010.0 + 1e-3, rho0, b, gamma) - tait_pressure(1010.0 - 1e-3, rho0, b, gamma)) / 2e-3
     assert sound_speed(p, 1010.0, b, gamma) == pytest.approx(math.sqrt(dp_drho), rel=1e-9)
-    # a gamma that is not whole takes the power itself
+    # another whole gamma takes the squarings' loop, one that is not whole the power itself
+    assert tait_pressure(1010.0, rho0, b, 6.0) == pytest.approx(b * (1.01 ** 6 - 1), rel=1e-13)
     assert tait_pressure(1010.0, rho0, b, 7.5) == pytest.approx(b * (1.01 ** 7.5 - 1), rel=1e-13)
     assert tait_pressure(1010.0, rho0, b, 1.4) == pytest.approx(b * (1.01 ** 1.4 - 1), rel=1e-13)
 
