@@ -145,20 +145,11 @@ class Walls:
         key = self.time if self.moving else 0.0
         if self._kernel_arrays[0] == key:
             return self._kernel_arrays[1]
-        start = self.start
-        end = self.end
-        active = self.active()
-        extent = np.stack([np.zeros(len(self.segments)), self.length], axis=1)
-        extent[~active] = (1.0, -1.0)
-        # all corners at once: a loop of NumPy calls on 2-vectors took 0.2 ms of each step with the gate moving
-        a, b, convex, a_end, b_end = self.corners.T
-        pa = np.where(a_end[:, None] == 1, end[a], start[a])
-        pb = np.where(b_end[:, None] == 1, end[b], start[b])
-        tolerance = 1e-9 * np.maximum(1.0, np.abs(pa).max(axis=1, initial=0.0))
-        meet = active[a] & active[b] & np.all(np.abs(pa - pb) < tolerance[:, None], axis=1)
-        arrays = (np.ascontiguousarray(start), self.tangent, self.normal, extent, self.velocity, self.body,
-                  np.ascontiguousarray(self.corners[meet]))
-        self._kernel_arrays = (key, arrays, np.ascontiguousarray(pa[meet & (convex == 1)]))
+        start, extent, meets, shared_points = segments_at(self.start0, self.end0, self.velocity, self.time,
+                                                          self.remove_above, self.length, self.corners)
+        arrays = (start, self.tangent, self.normal, extent, self.velocity, self.body, self.corners[meets])
+        convex = meets & (self.corners[:, 2] == 1)
+        self._kernel_arrays = (key, arrays, shared_points[convex])
         return arrays
 
     def convex_corners(self):
@@ -173,6 +164,37 @@ class Walls:
         for b in range(len(self.bodies)):
             limits[b] = self.remove_above[self.body == b].min()
         return limits
+
+
+@numba.njit(cache=True)
+def segments_at(start0, end0, velocity, time, remove_above, length, corners):
+    """Walls.kernel_arrays' arrays that change with time, in one compiled call (as NumPy calls on the segments'
+    2-vectors they took 0.16-0.22 ms of each of condition I's steps with the gate moving): the segments' starts, their
+    mirroring ranges (empty once a segment has left), which corners count (both segments active, the shared ends
+    still together) and each corner's shared point, as the first segment's end has it."""
+    n = start0.shape[0]
+    start = np.empty((n, 2))
+    end = np.empty((n, 2))
+    extent = np.empty((n, 2))
+    active = np.empty(n, np.bool_)
+    for s in range(n):
+        for d in range(2):
+            start[s, d] = start0[s, d] + velocity[s, d] * time
+            end[s, d] = end0[s, d] + velocity[s, d] * time
+        active[s] = min(start[s, 1], end[s, 1]) < remove_above[s]
+        extent[s, 0] = 0.0 if active[s] else 1.0
+        extent[s, 1] = length[s] if active[s] else -1.0
+    n_corners = corners.shape[0]
+    meets = np.zeros(n_corners, np.bool_)
+    shared_points = np.empty((n_corners, 2))
+    for k in range(n_corners):
+        a, b, a_end, b_end = corners[k, 0], corners[k, 1], corners[k, 3], corners[k, 4]
+        pa = end[a] if a_end == 1 else start[a]
+        pb = end[b] if b_end == 1 else start[b]
+        shared_points[k] = pa
+        tolerance = 1e-9 * max(1.0, abs(pa[0]), abs(pa[1]))
+        meets[k] = active[a] and active[b] and abs(pa[0] - pb[0]) < tolerance and abs(pa[1] - pb[1]) < tolerance
+    return start, extent, meets, shared_points
 
 
 @numba.njit(inline="always", cache=True)
