@@ -41,7 +41,10 @@ def longest_row(n_table, n):
 
 
 class PhaseTimers(defaultdict):
-    """Wall seconds per phase of the step, by name (benchmark.py prints them)."""
+    """Wall seconds per phase of the step, by name (benchmark.py prints them, run.json records them)."""
+
+    NAMES = ("neighbour search", "pass 1", "pass 2", "pass 1 and 2", "ghosts", "halo", "strain exchange", "migration",
+             "rebalance", "sort by cell", "integration", "pressure", "reductions")
 
     def __init__(self):
         super().__init__(float)

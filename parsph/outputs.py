@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import __version__, checkpoint
+from .evaluation import PhaseTimers
 from .hdf5io import file_attributes, temporary_name, write_particles
 from .particles import WRITTEN_FIELDS
 from .xdmf import write_run_collections
@@ -427,6 +428,8 @@ class RunRecord(Plugin):
         counters = sim.counters
         lost, evaluations = (sim.domain.sum([sim.ledger.n_lost, counters.particle_evaluations]) if collective
                              else (None, None))
+        own = [sim.timers.get(name, 0.0) for name in PhaseTimers.NAMES]
+        slowest = sim.domain.max_all(own) if collective else [None] * len(own)
         if sim.domain.rank != 0:
             return
         import numba
@@ -447,6 +450,11 @@ class RunRecord(Plugin):
             # all ranks' particles (owned, halo and ghosts) per second of stepping
             "particle_steps_per_second": (evaluations / counters.wall_seconds if counters.wall_seconds and collective
                                           else None),
+            # where this process's stepping went (a restart starts them anew): rank 0's seconds and the largest
+            # over the ranks, phase by phase, as benchmark.py prints them per step
+            "phase_seconds": {name: {"rank_0": mine, "slowest_rank": top}
+                              for name, mine, top in zip(PhaseTimers.NAMES, own, slowest) if mine or top},
+            "neighbour_list_builds": sim.evaluation.list_builds,
             **self.extra,
         }
         for plugin in sim.plugins:

@@ -225,6 +225,9 @@ class Simulation:
             for plugin in self.plugins:
                 plugin.start_or_resume(self, self.plugin_states)
             self.plugins_started = True
+            # the phases of the stepping alone, as counters.wall_seconds: the first evaluation (Numba's compile or
+            # cache load) and the start's packing are not in them
+            self.timers.clear()
         status = "completed" if end == self.case.time.end_time else "paused"
         try:
             while self.time < end - tolerance:

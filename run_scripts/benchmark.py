@@ -27,8 +27,6 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-PHASES = ("neighbour search", "pass 1", "pass 2", "pass 1 and 2", "ghosts", "halo", "strain exchange", "migration",
-          "rebalance", "sort by cell", "integration", "pressure", "reductions")
 
 
 def dam_break_case(n_water, h_over_dx, strain_halo="exchange", overrides=()):
@@ -70,6 +68,7 @@ def measure(args):
     import numba
 
     from parsph.cli import configure_threads
+    from parsph.evaluation import PhaseTimers
     from parsph.particles import FLUID
     from parsph.solver import Simulation
 
@@ -102,7 +101,7 @@ def measure(args):
         elapsed = sim.domain.max(time.perf_counter() - t0)
         rates.append(n_particles * args.steps / elapsed)
         pair_rates.append(sim.domain.sum([pairs])[0] / elapsed)
-        phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / args.steps for name in PHASES})
+        phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / args.steps for name in PhaseTimers.NAMES})
     peak = sim.domain.sum([rss_bytes() - rss_before])[0]
     builds = sim.evaluation.list_builds - builds_before
     io = measure_output(sim, args.repeats) if args.io else None
@@ -127,6 +126,7 @@ def measure_case(args):
     COMM_WORLD; rank 0 returns the figures. The outputs go to a temporary folder, deleted afterwards."""
     from parsph.cli import case_of_checkpoint, configure_threads
     from parsph.config import load_case
+    from parsph.evaluation import PhaseTimers
     from parsph.hdf5io import choose_mode
     from parsph.plugins import build_outputs
     from parsph.solver import Simulation
@@ -159,7 +159,7 @@ def measure_case(args):
             steps += n_steps
             seconds_per_flow_second.append(elapsed / (sim.time - t_before))
             rates.append(evaluations / elapsed)
-            phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / n_steps for name in PHASES})
+            phase_runs.append({name: sim.domain.max(sim.timers.get(name, 0.0)) / n_steps for name in PhaseTimers.NAMES})
         n_particles = int(sim.domain.sum([sim.particles.n_owned])[0])
         builds = sim.evaluation.list_builds - builds_before
     finally:

@@ -157,6 +157,11 @@ def test_cli_on_two_ranks_writes_the_one_rank_diagnostics_and_the_whole_rate(tmp
         record = json.loads((out / "run.json").read_text())
         assert record["ranks"] == ranks
         evaluations[ranks] = record["particle_steps_per_second"] * record["wall_seconds_stepping"]
+        # where the stepping went: rank 0's phases lie within its stepping, the slowest rank's at or above them
+        phases = record["phase_seconds"]
+        assert phases["pass 1 and 2"]["rank_0"] > 0 and record["neighbour_list_builds"] > 0
+        assert sum(p["rank_0"] for p in phases.values()) <= record["wall_seconds_stepping"]
+        assert all(p["slowest_rank"] >= p["rank_0"] for p in phases.values())
     assert len(rows[1]) == len(rows[2]) == 11
     # the rate counts every rank's particles: 2 ranks evaluate the 1-rank set plus their halos (it once
     # counted rank 0's only, half the figure)
