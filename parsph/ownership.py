@@ -18,9 +18,12 @@ if TYPE_CHECKING:
     from .neighbours import CellGrid
     from .walls import Walls
 
-# steps between reorderings of the owned rows by cell: in 10 steps a particle moves a small fraction of a cell,
-# so the neighbour loops kept their speed (benchmark.py) while the reordering's cost fell tenfold
-SORT_INTERVAL = 10
+# steps between reorderings of the owned rows by cell. A reordering changes the owned rows, so the neighbour list is
+# built again: every 10 steps, with the list's skin lasting 8-9 steps in condition I's bore, that made two builds in
+# each 10 steps (one every 5.1). Every 50 steps the list was built every 7.8 steps there and the step took 0.86-0.89
+# of its time (from a checkpoint at t = 1.44 s, 2 ranks, docs/performance.md, session 23); the walk kept its speed,
+# a particle moving at most 0.6 of a spacing between reorderings
+SORT_INTERVAL = 50
 
 
 def initial_state(case: Case, geo: Geometry, walls: Walls, b_eos: float, domain: Domain) -> RunState:

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from parsph.ownership import SORT_INTERVAL
+
 BENCHMARK = Path(__file__).resolve().parents[1] / "run_scripts" / "benchmark.py"
 
 pytestmark = [pytest.mark.mpi, pytest.mark.slow]
@@ -33,7 +35,7 @@ def test_the_benchmark_reports_rates_pairs_neighbours_memory_and_every_phase_on_
     for phase in ("neighbour search", "pass 1 and 2", "ghosts", "halo", "migration", "integration", "reductions"):
         assert len(re.findall(rf"per step: .*\b{phase} [\d.]+ ms", out)) == 2, phase
     assert out.count("first evaluation (JIT compile or cache load)") == 2
-    # the default skin's list, built at least at each reordering by cell (every 10 steps)
+    # the default skin's list, built at the start and then within the skin
     assert len(re.findall(r"neighbour list within a skin of 0.2 dx: built [1-9]\d* times in 10 steps", out)) == 2, out
 
 
@@ -63,8 +65,8 @@ def test_the_case_mode_times_a_case_files_whole_loop_on_two_ranks_and_extrapolat
         assert re.search(rf"per step: .*\b{phase} [\d.]+ ms", out), phase
     built = re.search(r"neighbour list within a skin of 0.2 dx: built (\d+) times in (\d+) steps, every ([\d.]+) steps",
                       out)
-    # built again at each reordering by cell, every 10 steps, or sooner
-    assert built and int(built[2]) == int(header[4]) and int(built[1]) >= int(built[2]) // 10 >= 1, out
+    # built again at each reordering by cell, or sooner
+    assert built and int(built[2]) == int(header[4]) and int(built[1]) >= max(int(built[2]) // SORT_INTERVAL, 1), out
     assert set(Path(tempfile.gettempdir()).glob("parsph_case_*")) == before, "the temporary outputs were left behind"
 
 

@@ -391,7 +391,7 @@ def wait_for(predicate, process, timeout=120):
 def interrupted(tmp_path_factory):
     """An uninterrupted 2-rank run, and the same run stopped by SIGTERM after its first checkpoint. The stopped run
     checkpoints every 37 steps, the whole run every 100: a checkpoint must not change the run that writes it, and
-    one written between the neighbour list's builds (every 10 steps here) is restarted from mid-list."""
+    one written between the neighbour list's builds is restarted from mid-list."""
     folder = tmp_path_factory.mktemp("restart")
     case = write_case(folder, merged(DAM_BREAK, time={"end_time": 0.3}, output={
         "particles_interval": 0.05, "checkpoint_interval": 100, "checkpoint_keep": 1000, "vtk": False}))
