@@ -51,7 +51,7 @@ def tait_pressure(rho, rho0, b, gamma):
     A whole gamma is raised by multiplications: pow() took the equation of state 4-5 times as long (1.7-2.7 against
     0.35-0.65 ms for condition I's particles on one core). The paper's 7 is written out, in the order of the
     squarings that a whole power takes: the loop of those squarings kept the compiler from working four particles
-    at once (134 against 52 us for 50 000 particles).
+    at once (134 against 45 us for 50 000 particles).
     """
     ratio = rho / rho0
     if gamma == 7.0:

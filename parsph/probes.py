@@ -37,8 +37,11 @@ class Probes:
         """(Fx, Fy, Mz) per body in N/m of span, the reaction of the water on each wall body."""
         sim = self.sim
         evaluation = sim.evaluation
-        near_a_wall = evaluation.n_candidates[: sim.particles.n_owned, 1] > 0  # the rows written (clear_reaction)
-        total = evaluation.reaction[: sim.particles.n_owned][near_a_wall].sum(axis=0)
+        # the rows the last walk wrote (clear_reaction); none before the first walk (a restart restores the list
+        # before it), when the load is zero
+        n = min(sim.particles.n_owned, len(evaluation.reaction), len(evaluation.n_candidates))
+        near_a_wall = evaluation.n_candidates[:n, 1] > 0
+        total = evaluation.reaction[:n][near_a_wall].sum(axis=0)
         return sim.domain.sum(total.ravel()).reshape(total.shape)
 
     def weight_above(self, heights, width):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from helpers import small_flume, tank_case
 
+from parsph import checkpoint
 from parsph.particles import WALL
 from parsph.solver import Simulation
 
@@ -39,7 +40,7 @@ def test_still_water_lift_is_the_buoyancy_of_the_submerged_part(comm, water_heig
     assert abs(fx) < 0.02 * buoyancy
 
 
-def test_the_load_sums_the_rows_next_to_a_wall_alone_whatever_the_other_rows_hold(comm):
+def test_the_load_sums_the_rows_next_to_a_wall_alone_whatever_the_other_rows_hold(comm, tmp_path):
     # the walk writes a row's reaction only when it has ghost or virtual candidates; a row that has moved away from
     # the walls keeps an old share, which must not count
     case = tank_case(geometry={"length": 0.3, "wall_height": 0.2, "water_length": 0.3, "water_height": 0.1,
@@ -54,6 +55,14 @@ def test_the_load_sums_the_rows_next_to_a_wall_alone_whatever_the_other_rows_hol
     assert 0 < np.count_nonzero(away) < n and np.all(np.isfinite(loads)) and np.any(loads != 0.0)
     E.reaction[:n][away] = np.nan
     assert np.array_equal(sim.probes.body_forces(), loads)
+    # continued from a checkpoint, the list is restored before any walk: no load yet, and the next walk's as before
+    path = tmp_path / "checkpoint.h5"
+    checkpoint.save(path, sim, "gather", {})
+    resumed = Simulation(case, comm, (), path)
+    assert np.array_equal(resumed.probes.body_forces(), np.zeros_like(loads))
+    sim.step(sim.next_dt())
+    resumed.step(resumed.next_dt())
+    assert np.array_equal(resumed.probes.body_forces(), sim.probes.body_forces())
 
 
 def test_gate_rises_at_its_speed_and_its_particles_leave_above_the_removal_height(comm):
