@@ -3,7 +3,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .particles import FLUID, WALL, count_escaped
+from .particles import FLUID, mark_escaped
 
 PER_RANK = {"over_ranks": "sum"}  # a rank's own share: a checkpoint holds the sum over ranks, rank 0 takes it back
 
@@ -30,12 +30,11 @@ class ParticleLedger:
         """Drop the water that left the domain box (lost) and the virtual particles risen above their body's
         limit: the gate leaves the computation row by row as it lifts."""
         P = particles
-        n_outside, n_risen = count_escaped(P.n_owned, P.kind, P.x, P.y, P.body, *box, virtual_limits)
-        if n_risen:
-            self.forget(P, (P.owned("kind") == WALL) & (P.owned("y") > virtual_limits[P.owned("body")]))
-        if n_outside:
-            self.n_lost += n_outside
-            self.forget(P, P.water_outside(box))
+        leaving = np.empty(P.n_owned, np.bool_)
+        n_outside, n_risen = mark_escaped(P.n_owned, P.kind, P.x, P.y, P.body, box, virtual_limits, leaving)
+        self.n_lost += n_outside
+        if n_outside or n_risen:
+            self.forget(P, leaving)
 
     def forget(self, particles, leaving):
         """Remove the owned rows where `leaving` is true, keeping count for the id checksum."""

@@ -143,10 +143,6 @@ class ParticleSet:
     def fluid_mask(self):
         return self.owned("kind") == FLUID
 
-    def water_outside(self, box):
-        """The owned water rows outside the box (x_min, x_max, y_min, y_max)."""
-        return outside_box(self.owned("x"), self.owned("y"), box) & self.fluid_mask()
-
     def keep_owned(self, keep):
         """Keep only the owned rows where `keep` is true (in order); drops halo and ghost rows."""
         n_keep = int(np.count_nonzero(keep))
@@ -173,24 +169,26 @@ class ParticleSet:
         self.layout += 1
 
 
+@numba.njit(cache=True)
 def outside_box(x, y, box):
-    """Where the points lie outside the box (x_min, x_max, y_min, y_max)."""
+    """Where the points (arrays, or one point) lie outside the box (x_min, x_max, y_min, y_max)."""
     x_min, x_max, y_min, y_max = box
     return (x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)
 
 
 @numba.njit(cache=True)
-def count_escaped(n, kind, x, y, body, x_min, x_max, y_min, y_max, virtual_limits):
-    """How many of the first n rows are water outside the box and how many are virtual particles above their body's
-    limit, in one pass: most steps remove nothing, and the masks of outside_box took 0.28 ms of condition I's step
-    on each of 2 ranks."""
+def mark_escaped(n, kind, x, y, body, box, virtual_limits, leaving):
+    """leaving[i] for each of the first n rows that is water outside the box or a virtual particle above its body's
+    limit; returns how many of each, in one pass (the NumPy masks took 0.28 ms of condition I's step on each of 2
+    ranks, on steps that mostly remove nothing)."""
     n_outside = 0
     n_risen = 0
     for i in range(n):
-        if kind[i] == FLUID:
-            n_outside += (x[i] < x_min) | (x[i] > x_max) | (y[i] < y_min) | (y[i] > y_max)
-        elif kind[i] == WALL:
-            n_risen += y[i] > virtual_limits[body[i]]
+        outside = kind[i] == FLUID and outside_box(x[i], y[i], box)
+        risen = kind[i] == WALL and y[i] > virtual_limits[body[i]]
+        leaving[i] = outside or risen
+        n_outside += outside
+        n_risen += risen
     return n_outside, n_risen
 
 

@@ -145,8 +145,8 @@ class Walls:
         key = self.time if self.moving else 0.0
         if self._kernel_arrays[0] == key:
             return self._kernel_arrays[1]
-        start, extent, meets, shared_points = segments_at(self.start0, self.end0, self.velocity, self.time,
-                                                          self.remove_above, self.length, self.corners)
+        start = self.start
+        extent, meets, shared_points = corners_at(start, self.end, self.active(), self.length, self.corners)
         arrays = (start, self.tangent, self.normal, extent, self.velocity, self.body, self.corners[meets])
         convex = meets & (self.corners[:, 2] == 1)
         self._kernel_arrays = (key, arrays, shared_points[convex])
@@ -167,21 +167,14 @@ class Walls:
 
 
 @numba.njit(cache=True)
-def segments_at(start0, end0, velocity, time, remove_above, length, corners):
-    """Walls.kernel_arrays' arrays that change with time, in one compiled call (as NumPy calls on the segments'
-    2-vectors they took 0.16-0.22 ms of each of condition I's steps with the gate moving): the segments' starts, their
-    mirroring ranges (empty once a segment has left), which corners count (both segments active, the shared ends
-    still together) and each corner's shared point, as the first segment's end has it."""
-    n = start0.shape[0]
-    start = np.empty((n, 2))
-    end = np.empty((n, 2))
+def corners_at(start, end, active, length, corners):
+    """Walls.kernel_arrays' mirroring ranges (empty once a segment has left), which corners count (both segments
+    active, the shared ends still together) and each corner's shared point, as the first segment's end has it, from
+    the segments' ends and activity now, in one compiled call: as NumPy calls on the segments' 2-vectors they took
+    0.16-0.22 ms of each of condition I's steps with the gate moving."""
+    n = start.shape[0]
     extent = np.empty((n, 2))
-    active = np.empty(n, np.bool_)
     for s in range(n):
-        for d in range(2):
-            start[s, d] = start0[s, d] + velocity[s, d] * time
-            end[s, d] = end0[s, d] + velocity[s, d] * time
-        active[s] = min(start[s, 1], end[s, 1]) < remove_above[s]
         extent[s, 0] = 0.0 if active[s] else 1.0
         extent[s, 1] = length[s] if active[s] else -1.0
     n_corners = corners.shape[0]
@@ -194,7 +187,7 @@ def segments_at(start0, end0, velocity, time, remove_above, length, corners):
         shared_points[k] = pa
         tolerance = 1e-9 * max(1.0, abs(pa[0]), abs(pa[1]))
         meets[k] = active[a] and active[b] and abs(pa[0] - pb[0]) < tolerance and abs(pa[1] - pb[1]) < tolerance
-    return start, extent, meets, shared_points
+    return extent, meets, shared_points
 
 
 @numba.njit(inline="always", cache=True)

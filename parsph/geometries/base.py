@@ -56,7 +56,8 @@ class GeometryType:
         right end is the box's right edge."""
         margin = 2.0 * case.smoothing_length * (1.0 + case.sph.ghost_kappa)
         x_min, x_max, y_min, y_max = self.extent(case.geometry)
-        return (x_min - margin, x_max if self.open_right else x_max + margin, y_min - margin, y_max + margin)
+        box = (x_min - margin, x_max if self.open_right else x_max + margin, y_min - margin, y_max + margin)
+        return tuple(float(edge) for edge in box)  # one type, for the compiled escape check
 
 
 def water_block(x_lo: float, x_hi: float, y_lo: float, y_hi: float, dx: float, gap: float,
