@@ -129,6 +129,13 @@ SCHEMA = {
     "parallel": key_table(
         Key("rebalance_interval", int, 100, "steps", "re-cut the slabs for equal work every this many steps; 0: never",
             non_negative=True),
+        Key("balance", str, "particles", "", "what a re-cut evens out: 'particles', the water each rank holds "
+            "(the cuts follow from the particles alone, so a run and its restarts repeat bit for bit); 'measured', "
+            "the time, each rank's water in proportion to the rate it worked at over the last re-cuts (water rows per "
+            "second busy outside communication), which follows a core that runs slower and a slab that costs more a "
+            "particle, with cuts that depend on the timings: runs then agree to round-off, not bit for bit (README, "
+            "Performance)",
+            choices=("particles", "measured")),
         Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 values, none below the one before; two equal "
             "values leave a rank empty) instead of balanced ones", ascending=True),
         Key("strain_halo", str, "exchange", "", "with [sph] viscous_strain = 'current', how pass 2 gets the halo's "

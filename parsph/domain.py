@@ -21,6 +21,8 @@ from .particles import FIELDS, FLUID, HALO_FIELDS, STRAIN_FIELDS, ParticleSet
 # any water. At a weight of 0.25 the rank holding the long floor got 1.5 % less water than its share.
 WALL_WORK = 0.05
 HISTOGRAM_BINS = 16384
+# the weight of the rates before in a measured balance's rates (see Domain.balance_cuts)
+RATE_MEMORY = 0.75
 
 
 class DecompositionError(RuntimeError):
@@ -42,6 +44,8 @@ class Domain:
         self.reach = float(kernel_reach + skin)
         self.drift_allowed = 0.5 * float(skin)
         self.fixed_cuts = tuple(fixed_cuts)
+        # each rank's measured rate (work per busy second), smoothed over the re-cuts of a measured balance
+        self.rates = None
         if self.fixed_cuts and len(self.fixed_cuts) != self.size - 1:
             raise ValueError(f"[parallel] cuts has {len(self.fixed_cuts)} values; {self.size} ranks need "
                              f"{self.size - 1}")
@@ -87,15 +91,34 @@ class Domain:
     def work(self, kind: np.ndarray) -> np.ndarray:
         return np.where(kind == FLUID, 1.0, WALL_WORK)
 
-    def balance_cuts(self, x: np.ndarray, kind: np.ndarray) -> None:
-        """Cuts at the quantiles of work, from one all-reduced histogram of x (the same on every rank)."""
+    def balance_cuts(self, x: np.ndarray, kind: np.ndarray, busy_seconds: float | None = None) -> None:
+        """Cuts at the quantiles of work, from one all-reduced histogram of x (the same on every rank): equal shares,
+        or with `busy_seconds` (the seconds this rank worked since the last cut) shares in proportion to the ranks'
+        rates, work per busy second (a running average over the re-cuts). A rank whose rate is unknown (no work, or
+        no time measured) is given the mean of the others'; equal shares if none is known."""
         if self.size == 1 or self.fixed_cuts:
             return
         edges = np.linspace(self.x_min, self.x_max, HISTOGRAM_BINS + 1)
-        local, _ = np.histogram(np.clip(x, self.x_min, self.x_max), bins=edges, weights=self.work(kind))
+        weights = self.work(kind)
+        local, _ = np.histogram(np.clip(x, self.x_min, self.x_max), bins=edges, weights=weights)
         cumulative = np.cumsum(self.sum(local))
-        targets = cumulative[-1] * np.arange(1, self.size) / self.size
-        self.cuts[1:-1] = edges[1:][np.searchsorted(cumulative, targets)]
+        ends, whole = np.arange(1, self.size), self.size
+        if busy_seconds is not None:
+            mine = np.zeros((2, self.size))
+            mine[:, self.rank] = weights.sum(), busy_seconds
+            work, seconds = self.sum(mine)
+            known = (work > 0.0) & (seconds > 0.0)
+            if known.any():
+                rates = np.where(known, work / np.where(known, seconds, 1.0), 0.0)
+                rates[~known] = rates[known].mean()
+                # a quarter the last interval's rate, three quarters the rates before: a core slowed for a few dozen
+                # steps (seen on these shared machines, where one interval's rates scattered by a few per cent)
+                # then moves the cut a quarter as far, while a lasting difference is followed within a few re-cuts
+                if self.rates is not None:
+                    rates = RATE_MEMORY * self.rates + (1.0 - RATE_MEMORY) * rates
+                self.rates = rates
+                ends, whole = np.cumsum(rates)[:-1], rates.sum()
+        self.cuts[1:-1] = edges[1:][np.searchsorted(cumulative, cumulative[-1] * ends / whole)]
         self._find_partners()
 
     def load_ratio(self, kind: np.ndarray) -> float:

@@ -41,19 +41,26 @@ def longest_row(n_table, n):
 
 
 class PhaseTimers(defaultdict):
-    """Wall seconds per phase of the step, by name (benchmark.py prints them, run.json records them)."""
+    """Wall seconds per phase of the step, by name (benchmark.py prints them, run.json records them), and the seconds
+    this rank has been busy, which the measured balance reads (`busy_seconds`, kept when the phases are cleared)."""
 
     NAMES = ("neighbour search", "pass 1", "pass 2", "pass 1 and 2", "ghosts", "halo", "strain exchange", "migration",
              "rebalance", "sort by cell", "integration", "pressure", "reductions")
+    # the phases that talk to other ranks, and so wait for the slowest: not this rank's own work
+    COMMUNICATING = frozenset(("halo", "strain exchange", "migration", "rebalance", "reductions"))
 
     def __init__(self):
         super().__init__(float)
+        self.busy_seconds = 0.0
 
     @contextmanager
     def phase(self, name):
         started = wallclock.perf_counter()
         yield
-        self[name] += wallclock.perf_counter() - started
+        seconds = wallclock.perf_counter() - started
+        self[name] += seconds
+        if name not in self.COMMUNICATING:
+            self.busy_seconds += seconds
 
 
 class Scratch:
@@ -123,7 +130,11 @@ class ForceEvaluation:
         with phase("pressure"):
             equation_of_state(self.constants, P.n_owned, P.kind, P.rho, P.p)
         with phase("neighbour search"):
-            rebuild = self.list_is_stale(P, domain)
+            moved = self.largest_travel(P)
+        with phase("reductions"):
+            # every rank builds when one must (a change of one rank's rows is not seen by the others): the pairs
+            # across a cut are listed on both sides
+            rebuild = self.skin == 0.0 or domain.max(moved) > 0.5 * self.skin
         self.gather_neighbours(P, domain, rebuild)
         n = P.n_total
         with phase("pressure"):
@@ -186,10 +197,10 @@ class ForceEvaluation:
                 with phase("ghosts"):
                     self.place_ghosts(P, park=True)
 
-    def list_is_stale(self, P, domain):
-        """Whether the neighbour list must be built again, the same answer on every rank: always without a skin;
-        with one, once the owned rows have changed on some rank (migration, reordering, removal) or some
-        particle's pairs may have come within the kernel's reach from beyond the skin.
+    def largest_travel(self, P):
+        """How far this rank's pairs may have closed in since the list was built, against half the skin: infinite
+        without a skin or once the owned rows have changed (migration, reordering, removal), since the list must then
+        be built again; the largest over the ranks decides.
 
         A pair's distance changes by at most the two ends' displacements, and a ghost's by its parent's plus twice
         its wall's motion along the normal; a wall's motion along itself moves where its ghosts begin. So the
@@ -197,16 +208,12 @@ class ForceEvaluation:
         travel) stays within half the skin; a parent's distance from its wall line, or its foot's place along it,
         then moves by less than the skin, the margin of the ghost rows assigned with the list.
         """
-        if self.skin == 0.0:
-            return True
-        if self.list_layout != P.layout:
-            moved = math.inf
-        else:
-            elapsed = abs(self.walls.time - self.list_time)
-            x_before, y_before = self.list_positions
-            moved = max(largest_displacement(P.n_owned, P.x, P.y, x_before, y_before)
-                        + self.wall_normal_speed * elapsed, self.wall_speed * elapsed)
-        return domain.max(moved) > 0.5 * self.skin
+        if self.skin == 0.0 or self.list_layout != P.layout:
+            return math.inf
+        elapsed = abs(self.walls.time - self.list_time)
+        x_before, y_before = self.list_positions
+        return max(largest_displacement(P.n_owned, P.x, P.y, x_before, y_before) + self.wall_normal_speed * elapsed,
+                   self.wall_speed * elapsed)
 
     def build_list(self, P):
         """Each target's candidate neighbours within the reach plus the skin (the neighbours themselves without a

@@ -45,6 +45,9 @@ class Redistribution:
     def __init__(self, case: Case, box: Box, virtual_limits: np.ndarray, ledger: ParticleLedger, domain: Domain,
                  grid: CellGrid, timers: PhaseTimers, must_migrate: bool) -> None:
         self.rebalance_interval = case.parallel.rebalance_interval
+        self.measured_balance = case.parallel.balance == "measured"
+        # the busy seconds at the last re-cut of a measured balance; None until its first
+        self.busy_at_cut = None
         self.check_interval = case.parallel.check_interval
         self.box = box
         self.virtual_limits = virtual_limits
@@ -62,8 +65,7 @@ class Redistribution:
         phase = self.timers.phase
         if self.rebalance_interval and step % self.rebalance_interval == 0:
             with phase("rebalance"):
-                self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
-            self.must_migrate = True
+                self.rebalance(P)
         with phase("migration"):
             if self.must_migrate:
                 self.domain.migrate(P)
@@ -74,3 +76,16 @@ class Redistribution:
             if step % SORT_INTERVAL == 0:
                 P.permute_owned(self.grid.sorted_by_cell(P.x, P.y, P.n_owned, P.kind, WALL))
         P.n_halo = P.n_ghost = 0
+
+    def rebalance(self, P: ParticleSet) -> None:
+        """Re-cut the slabs for equal water, or by the rates measured since the last re-cut. A measured balance has
+        no rates at its first re-cut and keeps the cuts it started with: the initial set's equal water, or a
+        checkpoint's cuts, which its run had measured."""
+        busy = self.timers.busy_seconds
+        if not self.measured_balance:
+            self.domain.balance_cuts(P.owned("x"), P.owned("kind"))
+            self.must_migrate = True
+        elif self.busy_at_cut is not None:
+            self.domain.balance_cuts(P.owned("x"), P.owned("kind"), busy - self.busy_at_cut)
+            self.must_migrate = True
+        self.busy_at_cut = busy

@@ -128,6 +128,32 @@ def test_rebalancing_keeps_the_busiest_rank_within_10_percent_of_the_mean(one_an
     assert np.all(after_rebalance <= 1.10)
 
 
+@pytest.mark.parametrize("rates, shares", [([1.0, 2.0], [1 / 3, 2 / 3]),
+                                           ([1.0, 0.0, 2.0], [1 / 4.5, 1.5 / 4.5, 2 / 4.5])])
+def test_a_measured_balance_gives_each_rank_water_in_proportion_to_its_rate(tmp_path, rates, shares):
+    # rank r works through rates[r] particles a second (0: reports no time, and is taken at the others' mean rate)
+    out = tmp_path / "counts.json"
+    done = mpirun(len(rates), "measured_cuts.py", json.dumps(rates), out)
+    assert done.returncode == 0, done.stderr
+    equal, measured, again = (np.array(c) for c in json.loads(out.read_text()))
+    assert np.all(np.abs(equal - 1000 / len(rates)) <= 1)
+    assert np.all(np.abs(measured - 1000 * np.array(shares)) <= 1)
+    # the same rates measured again (averaged with the last) keep the cuts
+    assert np.all(np.abs(again - measured) <= 1)
+
+
+def test_a_measured_balance_keeps_the_one_rank_particles(tmp_path, one_and_two):
+    one, two = one_and_two
+    measured = run_steps(tmp_path, 2, merged(DAM_BREAK, parallel={"balance": "measured"}))
+    # the cuts followed the timings: the two ranks' rates agreeing to a part in a thousand, as the equal water
+    # does, would take two cores and two slabs timing alike to 0.1 % over each 20 steps
+    assert not np.array_equal(measured["counts"], two["counts"])
+    assert np.array_equal(measured["gid"], one["gid"])
+    assert np.all(measured["counts"].sum(axis=1) == len(one["gid"]))
+    for name in ("x", "y", "vx", "vy"):
+        assert np.max(np.abs(one[name] - measured[name])) <= 1e-9 * np.max(np.abs(one[name])), name
+
+
 def test_a_rank_left_empty_keeps_working(tmp_path, one_and_two):
     one, _ = one_and_two
     case = merged(DAM_BREAK, parallel={"cuts": [10.0], "rebalance_interval": 0})
