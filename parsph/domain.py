@@ -21,8 +21,10 @@ from .particles import FIELDS, FLUID, HALO_FIELDS, STRAIN_FIELDS, ParticleSet
 # any water. At a weight of 0.25 the rank holding the long floor got 1.5 % less water than its share.
 WALL_WORK = 0.05
 HISTOGRAM_BINS = 16384
-# the weight of the rates before in a measured balance's rates (see Domain.balance_cuts)
+# a measured balance (Domain.balance_cuts): the weight of the rates before in its running average, and the most a
+# re-cut moves any rank's share of the whole work
 RATE_MEMORY = 0.75
+SHARE_STEP = 0.02
 
 
 class DecompositionError(RuntimeError):
@@ -94,8 +96,9 @@ class Domain:
     def balance_cuts(self, x: np.ndarray, kind: np.ndarray, busy_seconds: float | None = None) -> None:
         """Cuts at the quantiles of work, from one all-reduced histogram of x (the same on every rank): equal shares,
         or with `busy_seconds` (the seconds this rank worked since the last cut) shares in proportion to the ranks'
-        rates, work per busy second (a running average over the re-cuts). A rank whose rate is unknown (no work, or
-        no time measured) is given the mean of the others'; equal shares if none is known."""
+        rates, work per busy second (a running average over the re-cuts), each share moved by at most SHARE_STEP of
+        the whole work from the share the rank holds. A rank whose rate is unknown (no work, or no time measured) is
+        given the mean of the others'; equal shares if none is known."""
         if self.size == 1 or self.fixed_cuts:
             return
         edges = np.linspace(self.x_min, self.x_max, HISTOGRAM_BINS + 1)
@@ -117,7 +120,11 @@ class Domain:
                 if self.rates is not None:
                     rates = RATE_MEMORY * self.rates + (1.0 - RATE_MEMORY) * rates
                 self.rates = rates
-                ends, whole = np.cumsum(rates)[:-1], rates.sum()
+                # one misleading interval (a core slowed for 50 steps once took a rank from 49 000 to 43 000 water)
+                # then costs at most a few per cent until the next re-cut
+                held = work / work.sum()
+                shares = np.clip(rates / rates.sum(), held - SHARE_STEP, held + SHARE_STEP)
+                ends, whole = np.cumsum(shares)[:-1], shares.sum()
         self.cuts[1:-1] = edges[1:][np.searchsorted(cumulative, cumulative[-1] * ends / whole)]
         self._find_partners()
 

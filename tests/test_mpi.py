@@ -133,13 +133,15 @@ def test_rebalancing_keeps_the_busiest_rank_within_10_percent_of_the_mean(one_an
 def test_a_measured_balance_gives_each_rank_water_in_proportion_to_its_rate(tmp_path, rates, shares):
     # rank r works through rates[r] particles a second (0: reports no time, and is taken at the others' mean rate)
     out = tmp_path / "counts.json"
-    done = mpirun(len(rates), "measured_cuts.py", json.dumps(rates), out)
+    done = mpirun(len(rates), "measured_cuts.py", json.dumps(rates), 12, out)
     assert done.returncode == 0, done.stderr
-    equal, measured, again = (np.array(c) for c in json.loads(out.read_text()))
-    assert np.all(np.abs(equal - 1000 / len(rates)) <= 1)
-    assert np.all(np.abs(measured - 1000 * np.array(shares)) <= 1)
+    counts = np.array(json.loads(out.read_text()))
+    assert np.all(np.abs(counts[0] - 1000 / len(rates)) <= 1)
+    # each re-cut moves a share by at most 2 % of the water (SHARE_STEP), until the shares follow the rates
+    assert np.all(np.abs(np.diff(counts, axis=0)) <= 20 + 1)
+    assert np.all(np.abs(counts[-1] - 1000 * np.array(shares)) <= 1)
     # the same rates measured again (averaged with the last) keep the cuts
-    assert np.all(np.abs(again - measured) <= 1)
+    assert np.all(np.abs(counts[-1] - counts[-2]) <= 1)
 
 
 def test_a_measured_balance_keeps_the_one_rank_particles(tmp_path, one_and_two):
