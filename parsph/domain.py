@@ -112,7 +112,7 @@ class Domain:
             work, seconds = self.sum(mine)
             known = (work > 0.0) & (seconds > 0.0)
             if known.any():
-                rates = np.where(known, work / np.where(known, seconds, 1.0), 0.0)
+                rates = np.divide(work, seconds, out=np.zeros(self.size), where=known)
                 rates[~known] = rates[known].mean()
                 # a quarter the last interval's rate, three quarters the rates before: a core slowed for a few dozen
                 # steps (seen on these shared machines, where one interval's rates scattered by a few per cent)
