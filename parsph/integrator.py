@@ -32,24 +32,37 @@ import numba
 from .particles import FLUID, WALL
 
 
+# The helpers below choose by kind with selects, not branches, and the loops keep each row's values in registers
+# rather than reading back what they stored: the compiler then works four rows at once (kick_drift_predict took
+# 0.14 against 0.24 ms for 50 000 rows on one core, docs/performance.md, session 25)
+
+
+@numba.njit(inline="always", fastmath=True, cache=True)
+def kick_of(i, kind, ax, ay, drho, half_dt):
+    """Row i's change of (vx, vy, rho) in a kick of half_dt: water by its rates; a wall row none (it keeps its
+    prescribed values)."""
+    water = kind[i] == FLUID
+    return (half_dt * ax[i] if water else 0.0, half_dt * ay[i] if water else 0.0,
+            half_dt * drho[i] if water else 0.0)
+
+
 @numba.njit(inline="always", fastmath=True, cache=True)
 def kicked(i, kind, vx, vy, rho, ax, ay, drho, half_dt):
-    """Row i's (vx, vy, rho) after a kick of half_dt: water by its rates; a wall row keeps its prescribed values."""
-    if kind[i] == FLUID:
-        return vx[i] + half_dt * ax[i], vy[i] + half_dt * ay[i], rho[i] + half_dt * drho[i]
-    return vx[i], vy[i], rho[i]
+    """Row i's (vx, vy, rho) after a kick of half_dt (see kick_of)."""
+    kick_x, kick_y, kick_rho = kick_of(i, kind, ax, ay, drho, half_dt)
+    return vx[i] + kick_x, vy[i] + kick_y, rho[i] + kick_rho
 
 
 @numba.njit(inline="always", fastmath=True, cache=True)
 def move(i, kind, x, y, vxi, vyi, xsph_x, xsph_y, eps, dt):
     """Row i moved over dt: water with v + eps xsph (Monaghan's XSPH; eps = 0 for the velocity smoothing), a wall
     particle with its own velocity, a ghost not at all."""
-    if kind[i] == FLUID:
-        x[i] += dt * (vxi + eps * xsph_x[i])
-        y[i] += dt * (vyi + eps * xsph_y[i])
-    elif kind[i] == WALL:
-        x[i] += dt * vxi
-        y[i] += dt * vyi
+    water = kind[i] == FLUID
+    moving = water or kind[i] == WALL
+    smoothing_x = eps * xsph_x[i] if water else 0.0
+    smoothing_y = eps * xsph_y[i] if water else 0.0
+    x[i] += dt * (vxi + smoothing_x) if moving else 0.0
+    y[i] += dt * (vyi + smoothing_y) if moving else 0.0
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -74,12 +87,17 @@ def kick_drift_predict(n, kind, x, y, vx, vy, rho, ax, ay, drho, xsph_x, xsph_y,
     over the arrays where three took 0.5 ms of condition I's step."""
     half_dt = 0.5 * dt
     for i in numba.prange(n):
-        vxi, vyi, rhoi = kicked(i, kind, vx, vy, rho, ax, ay, drho, half_dt)
+        kick_x, kick_y, kick_rho = kick_of(i, kind, ax, ay, drho, half_dt)
+        vxi = vx[i] + kick_x
+        vyi = vy[i] + kick_y
+        rhoi = rho[i] + kick_rho
         vx_half[i] = vxi
         vy_half[i] = vyi
         rho_half[i] = rhoi
         move(i, kind, x, y, vxi, vyi, xsph_x, xsph_y, eps, dt)
-        vx[i], vy[i], rho[i] = kicked(i, kind, vx_half, vy_half, rho_half, ax, ay, drho, half_dt)
+        vx[i] = vxi + kick_x
+        vy[i] = vyi + kick_y
+        rho[i] = rhoi + kick_rho
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)

@@ -176,17 +176,19 @@ def outside_box(x, y, box):
     return (x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
 def mark_escaped(n, kind, x, y, body, box, virtual_limits, leaving):
     """leaving[i] for each of the first n rows that is water outside the box or a virtual particle above its body's
     limit; returns how many of each, in one pass (the NumPy masks took 0.28 ms of condition I's step on each of 2
-    ranks, on steps that mostly remove nothing)."""
+    ranks, on steps that mostly remove nothing). Every test is made for every row and combined without branches,
+    which the compiler makes four rows wide (0.06 against 0.10 ms for 50 000 rows, docs/performance.md, session 25):
+    a water row reads the limit of its body, 0, which only a virtual particle's test uses."""
     n_outside = 0
     n_risen = 0
-    for i in range(n):
-        outside = kind[i] == FLUID and outside_box(x[i], y[i], box)
-        risen = kind[i] == WALL and y[i] > virtual_limits[body[i]]
-        leaving[i] = outside or risen
+    for i in numba.prange(n):
+        outside = (kind[i] == FLUID) & outside_box(x[i], y[i], box)
+        risen = (kind[i] == WALL) & (y[i] > virtual_limits[body[i]])
+        leaving[i] = outside | risen
         n_outside += outside
         n_risen += risen
     return n_outside, n_risen
