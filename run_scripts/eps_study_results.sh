@@ -33,15 +33,16 @@ mapfile -t present < <(printf '%s\n' "${present[@]}" | sort)
 has() { [[ " ${present[*]} " == *" $1 "* ]]; }
 folder() { if [ -f "$runs/$1/forces.csv" ]; then echo "$runs/$1"; else echo "$results/$1"; fi; }
 recorded=(--recorded "$results/measures.json")
-conditions=()
-for c in I_5mm II_5mm III_5mm; do has "$c" && conditions+=("$(folder "$c")"); done
-if [ ${#conditions[@]} -gt 0 ]; then
-    "$python" "$study" forces "${conditions[@]}" --out "$results/conditions_5mm"
+for dx in 5mm 2.5mm; do  # the paper's Figs. 5-7, 9 and 10: the three conditions side by side at one spacing
+    conditions=()
+    for c in "I_$dx" "II_$dx" "III_$dx"; do has "$c" && conditions+=("$(folder "$c")"); done
+    [ ${#conditions[@]} -gt 0 ] || continue
+    "$python" "$study" forces "${conditions[@]}" --out "$results/conditions_$dx"
     # the snapshots need every condition's particle files: without them the figure stays as it was drawn
-    if [ ${#conditions[@]} -eq "$(ls -d "$runs"/{I,II,III}_5mm/particles 2>/dev/null | wc -l)" ]; then
-        "$python" "$study" snapshots "${conditions[@]}" --time 1.6 --vmax 3.0 --out "$results/conditions_5mm_t1.6.png"
+    if [ ${#conditions[@]} -eq 3 ] && [ "$(ls -d "$runs"/{I,II,III}_"$dx"/particles 2>/dev/null | wc -l)" -eq 3 ]; then
+        "$python" "$study" snapshots "${conditions[@]}" --time 1.6 --vmax 3.0 --out "$results/conditions_${dx}_t1.6.png"
     fi
-fi
+done
 literal=(); scaled=()
 for r in I_10mm_literal I_5mm_literal I_2.5mm; do has "$r" && literal+=("$(folder "$r")"); done
 for r in I_10mm I_5mm I_2.5mm; do has "$r" && scaled+=("$(folder "$r")"); done
@@ -72,6 +73,12 @@ for dx in 5mm 10mm; do
         "$python" "$study" spread "${whole[@]}" "${recorded[@]}" | tee "$results/spread_I_${dx}_whole_twin.md"
     fi
 done
+# at 2.5 mm the whole runs of condition I with codes that differ from each other by round-off only (sessions 23, 24
+# and the eps study's own run; session 5's ran the two-pass method before the one walk, so it stays out)
+whole=(); for r in I_2.5mm I_2.5mm_session23 I_2.5mm_session24; do has "$r" && whole+=("$(folder "$r")"); done
+if [ ${#whole[@]} -gt 1 ]; then
+    "$python" "$study" spread "${whole[@]}" "${recorded[@]}" | tee "$results/spread_I_2.5mm_whole.md"
+fi
 all=(); for name in "${present[@]}"; do all+=("$(folder "$name")"); done
 [ -d "$results/girder_coarse" ] && all+=("$(folder girder_coarse)")
 "$python" "$study" table "${all[@]}" --markdown --json "$results/measures.json" "${recorded[@]}" | tee "$results/measures.md"
