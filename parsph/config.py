@@ -134,7 +134,7 @@ SCHEMA = {
             "the time, each rank's water in proportion to the rate it worked at over the last re-cuts (water rows per "
             "second busy outside communication), which follows a core that runs slower and a slab that costs more a "
             "particle, with cuts that depend on the timings: runs then agree to round-off, not bit for bit (README, "
-            "Performance)",
+            "Running on a cluster)",
             choices=("particles", "measured")),
         Key("cuts", list, [], "m", "fixed slab cuts in x (ranks - 1 values, none below the one before; two equal "
             "values leave a rank empty) instead of balanced ones", ascending=True),
@@ -146,7 +146,7 @@ SCHEMA = {
             "reach plus this skin) over the steps until some particle has moved half the skin, with the halo and "
             "ghost rows held between the rebuilds: the same pairs, summed in another order; 0: list the neighbours "
             "afresh every step. 0.2 stays below a square lattice's next shell at h = dx (sqrt 5 dx against 2 dx) "
-            "(README, Performance)", non_negative=True),
+            "(docs/method.md, sections 3 and 8.2; docs/performance.md, session 17)", non_negative=True),
         Key("check_interval", int, 0, "steps", "debug: check the global particle count and id checksum every "
             "this many steps; 0: never", non_negative=True),
     ),
@@ -461,7 +461,7 @@ def _check_xsph(case, source):
                         "velocity smoothing would replace the flow, not smooth it")
 
 
-# bytes per particle to plan with: the benchmark's peak is 500-890 B per particle summed over ranks (README,
+# bytes per particle to plan with: the benchmark's peak is 540-830 B per particle summed over ranks (README,
 # Performance), and a rank holds halo and ghost rows on top of its own
 BYTES_PER_PARTICLE = 1024
 
