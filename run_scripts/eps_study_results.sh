@@ -58,13 +58,16 @@ fi
 if [ ${#literal[@]} -gt 0 ] && [ ${#scaled[@]} -gt 0 ]; then
     "$python" "$study" convergence --literal "${literal[@]}" --scaled "${scaled[@]}" --out "$results/convergence_condition_I.png"
 fi
-for dx in 5mm 10mm; do
-    # the whole twins (from t = 0, the start moved by round-off) and all twins, the ones continued from 1.15 s too
+for dx in 5mm 10mm 2.5mm; do
+    # the whole twins (from t = 0, the start moved by round-off, or the same run with sessions 23's and 24's codes,
+    # which sum the same pairs in another order; session 5's 2.5 mm run had the two passes before the one walk, so
+    # it stays out) and all twins, the ones continued from 1.15 s too
     whole=(); spread=()
-    for r in "I_$dx" "I_${dx}_jitter1" "I_${dx}_jitter2"; do has "$r" && whole+=("$(folder "$r")"); done
-    for r in "I_$dx" "I_${dx}_jitter1" "I_${dx}_jitter2" "I_${dx}_twin37" "I_${dx}_twin53"; do
-        has "$r" && spread+=("$(folder "$r")")
+    for r in "I_$dx" "I_${dx}_jitter1" "I_${dx}_jitter2" "I_${dx}_session23" "I_${dx}_session24"; do
+        has "$r" && whole+=("$(folder "$r")")
     done
+    spread=("${whole[@]}")
+    for r in "I_${dx}_twin37" "I_${dx}_twin53"; do has "$r" && spread+=("$(folder "$r")"); done
     if [ ${#spread[@]} -gt 1 ]; then
         "$python" "$study" forces "${spread[@]}" --out "$results/spread_I_$dx"
         "$python" "$study" spread "${spread[@]}" "${recorded[@]}" | tee "$results/spread_I_$dx.md"
@@ -73,12 +76,6 @@ for dx in 5mm 10mm; do
         "$python" "$study" spread "${whole[@]}" "${recorded[@]}" | tee "$results/spread_I_${dx}_whole_twin.md"
     fi
 done
-# at 2.5 mm the whole runs of condition I with codes that differ from each other by round-off only (sessions 23, 24
-# and the eps study's own run; session 5's ran the two-pass method before the one walk, so it stays out)
-whole=(); for r in I_2.5mm I_2.5mm_session23 I_2.5mm_session24; do has "$r" && whole+=("$(folder "$r")"); done
-if [ ${#whole[@]} -gt 1 ]; then
-    "$python" "$study" spread "${whole[@]}" "${recorded[@]}" | tee "$results/spread_I_2.5mm_whole.md"
-fi
 all=(); for name in "${present[@]}"; do all+=("$(folder "$name")"); done
 [ -d "$results/girder_coarse" ] && all+=("$(folder girder_coarse)")
 "$python" "$study" table "${all[@]}" --markdown --json "$results/measures.json" "${recorded[@]}" | tee "$results/measures.md"
